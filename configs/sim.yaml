@@ -1,0 +1,33 @@
+# The simulated-flight profile used by `python -m sim.fly` (and its defaults).
+version: 1
+vehicle: cf21            # configs/vehicles/cf21.yaml
+physics_hz: 500.0        # the firmware's attitude-loop rate
+direct_max_step_m: 1.0
+camera:
+  width_px: 256          # the paper's network input
+  height_px: 256
+  horizontal_fov_deg: 90.0
+  offset_m: [0.02, 0.0, 0.015]
+  pitch_deg: 0.0
+  near_m: 0.02
+  far_m: 30.0
+navigation:
+  setpoint_rate_hz: 100.0
+  replan_period_s: 1.0   # the horizon H between decisions
+  goal_tolerance_m: 0.3  # the paper's success radius
+  timeout_s: 30.0
+  after_arrival: hover
+  hover_after_s: 1.0
+  land_duration_s: 3.0
+  limits:
+    max_speed_mps: 1.0
+    max_accel_mps2: 2.0
+    max_yaw_rate_radps: 1.5
+    min_duration_s: 0.5
+  view_cone:
+    horizontal_fov_deg: 80.0
+    vertical_fov_deg: 80.0
+    min_range_m: 0.3
+    max_range_m: 1.5
+    camera_pitch_deg: 0.0
+    turn_threshold_deg: 90.0

@@ -1,0 +1,1 @@
+"""The flight stack: value types, seams, the navigation loop, configs and policies."""

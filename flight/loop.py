@@ -1,0 +1,226 @@
+"""The navigation loop: observe -> policy -> view-cone clip -> min-snap plan -> setpoints.
+
+The same loop flies the real Crazyflie, the SITL stand-ins and the in-process sim;
+they differ only in the Vehicle, Camera, Clock and Policy handed to it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from flight.frames import heading_to_world, quat_to_yaw, world_to_heading
+from flight.interfaces import Camera, Clock, Policy, Vehicle
+from flight.pacing import Pacer, TimingReport
+from flight.types import FlatState, FullStateSetpoint, Observation, VehicleState, Waypoint
+from planning.flatness import setpoint_from_flat
+from planning.minsnap import EndCondition, MotionLimits, plan_segment, segment_duration_s
+from planning.polynomial import PiecewisePolynomial
+from planning.view_cone import ViewCone, clip_waypoint
+
+Outcome = Literal["reached", "collided", "timeout"]
+
+# A check run every tick; it returns an outcome that ends the flight, or None.
+EpisodeCheck = Callable[[float, VehicleState], Outcome | None]
+
+
+@dataclass(frozen=True)
+class NavigationConfig:
+    """Settings of the navigation loop.
+
+    Attributes:
+        setpoint_rate_hz: rate of the full-state setpoint stream.
+        replan_period_s: the horizon H: a new observation and waypoint every H seconds.
+        goal_tolerance_m: arrival radius; success is judged when the vehicle enters it.
+        timeout_s: flight time after which the episode ends as a timeout.
+        after_arrival: what the vehicle does once it has arrived: hover or land.
+        hover_after_s: how long to hold the goal after arrival when hovering.
+        land_duration_s: duration of the landing after arrival when landing.
+        limits: speed, acceleration and yaw-rate limits for the planned segments.
+        view_cone: the camera frustum waypoints are clipped into.
+    """
+
+    limits: MotionLimits
+    view_cone: ViewCone
+    setpoint_rate_hz: float = 100.0
+    replan_period_s: float = 1.0
+    goal_tolerance_m: float = 0.3
+    timeout_s: float = 30.0
+    after_arrival: Literal["hover", "land"] = "hover"
+    hover_after_s: float = 1.0
+    land_duration_s: float = 3.0
+
+    def __post_init__(self) -> None:
+        for name in ("setpoint_rate_hz", "replan_period_s", "goal_tolerance_m", "timeout_s"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One replanning step: what the policy proposed and what was planned."""
+
+    stamp_s: float
+    proposed: Waypoint
+    clipped: Waypoint
+    turn_in_place: bool
+    target_world: np.ndarray
+    plan: PiecewisePolynomial
+
+
+@dataclass(frozen=True)
+class FlightResult:
+    """How a flight ended.
+
+    Attributes:
+        outcome: ``reached``, ``collided`` or ``timeout``.
+        time_s: flight-clock time from the start of navigation to the outcome.
+        final_distance_m: distance to the goal when the outcome was decided.
+        path_length_m: distance flown (state estimate) until the outcome.
+        decisions: every replanning step.
+        timing: timing of the setpoint loop.
+        track: (N, 4) array of ``[t_s, x_m, y_m, z_m]`` per setpoint tick.
+    """
+
+    outcome: Outcome
+    time_s: float
+    final_distance_m: float
+    path_length_m: float
+    decisions: list[Decision]
+    timing: TimingReport
+    track: np.ndarray = field(repr=False)
+
+    @property
+    def replans(self) -> int:
+        """Number of replanning steps."""
+        return len(self.decisions)
+
+
+class NavigationLoop:
+    """Flies to a goal through the policy, the view cone, min-snap planning and setpoints."""
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        camera: Camera,
+        clock: Clock,
+        policy: Policy,
+        config: NavigationConfig,
+        checks: Sequence[EpisodeCheck] = (),
+    ) -> None:
+        self._vehicle = vehicle
+        self._camera = camera
+        self._clock = clock
+        self._policy = policy
+        self._config = config
+        self._checks = tuple(checks)
+
+    def fly_to(self, goal_m: Sequence[float]) -> FlightResult:
+        """Fly from the current hover to ``goal_m`` (world frame) and return the outcome."""
+        goal = np.asarray(goal_m, dtype=float)
+        config = self._config
+        pacer = Pacer(self._clock, config.setpoint_rate_hz)
+        state = self._vehicle.state()
+        plan_start_s = self._clock.now_s()
+        plan = _hold(state)
+        decisions: list[Decision] = []
+        track: list[list[float]] = []
+        next_replan_s = plan_start_s
+        start_s = plan_start_s
+        outcome: Outcome | None = None
+        while outcome is None:
+            now_s = pacer.next_tick()
+            state = self._vehicle.state()
+            track.append([now_s, *state.position_m])
+            outcome = self._episode_outcome(now_s, start_s, state, goal)
+            if outcome is not None:
+                continue
+            if now_s >= next_replan_s:
+                with pacer.stage("decide"):
+                    start = plan.sample(now_s - plan_start_s)
+                    decision = self._decide(now_s, state, start, goal)
+                decisions.append(decision)
+                plan, plan_start_s = decision.plan, now_s
+                next_replan_s = now_s + config.replan_period_s
+            with pacer.stage("setpoint"):
+                self._vehicle.send_setpoint(setpoint_from_flat(plan.sample(now_s - plan_start_s)))
+        positions = np.asarray(track)[:, 1:]
+        result = FlightResult(
+            outcome=outcome,
+            time_s=track[-1][0] - start_s,
+            final_distance_m=float(np.linalg.norm(positions[-1] - goal)),
+            path_length_m=float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum()),
+            decisions=decisions,
+            timing=pacer.report(),
+            track=np.asarray(track),
+        )
+        if outcome == "reached":
+            self._after_arrival(goal, quat_to_yaw(state.quat_xyzw))
+        return result
+
+    def _episode_outcome(
+        self, now_s: float, start_s: float, state: VehicleState, goal: np.ndarray
+    ) -> Outcome | None:
+        for check in self._checks:
+            outcome = check(now_s, state)
+            if outcome is not None:
+                return outcome
+        if np.linalg.norm(state.position_m - goal) <= self._config.goal_tolerance_m:
+            return "reached"
+        if now_s - start_s >= self._config.timeout_s:
+            return "timeout"
+        return None
+
+    def _decide(
+        self, now_s: float, state: VehicleState, start: FlatState, goal: np.ndarray
+    ) -> Decision:
+        yaw_rad = quat_to_yaw(state.quat_xyzw)
+        frame = self._camera.latest() if self._policy.needs_image else None
+        observation = Observation(
+            stamp_s=now_s,
+            image=frame,
+            goal_heading_m=world_to_heading(goal - state.position_m, yaw_rad),
+            velocity_heading_mps=world_to_heading(state.velocity_mps, yaw_rad),
+            yaw_rate_radps=float(state.body_rates_radps[2]),
+            state=state,
+            goal_world_m=goal,
+        )
+        proposed = self._policy.propose(observation)
+        clip = clip_waypoint(proposed, self._config.view_cone)
+        target = np.append(
+            state.position_m + heading_to_world(clip.waypoint.position_m, yaw_rad),
+            yaw_rad + clip.waypoint.yaw_rad,
+        )
+        near_goal = np.linalg.norm(target[:3] - goal) <= self._config.goal_tolerance_m
+        end = EndCondition.REST if near_goal else EndCondition.FREE
+        duration_s = segment_duration_s(start, target, self._config.limits, end)
+        return Decision(
+            stamp_s=now_s,
+            proposed=proposed,
+            clipped=clip.waypoint,
+            turn_in_place=clip.turn_in_place,
+            target_world=target,
+            plan=plan_segment(start, target, duration_s, end),
+        )
+
+    def _after_arrival(self, goal: np.ndarray, yaw_rad: float) -> None:
+        config = self._config
+        if config.after_arrival == "land":
+            self._vehicle.land(config.land_duration_s)
+            self._clock.sleep_until_s(self._clock.now_s() + config.land_duration_s)
+            return
+        hold = FullStateSetpoint.hover(goal, yaw_rad)
+        pacer = Pacer(self._clock, config.setpoint_rate_hz)
+        end_s = self._clock.now_s() + config.hover_after_s
+        while pacer.next_tick() < end_s:
+            self._vehicle.send_setpoint(hold)
+
+
+def _hold(state: VehicleState) -> PiecewisePolynomial:
+    """A zero-motion plan at the vehicle's current position and heading."""
+    rest = FlatState.at_rest(state.position_m, quat_to_yaw(state.quat_xyzw))
+    target = np.append(rest.position_m, rest.yaw_rad)
+    return plan_segment(rest, target, 1.0, EndCondition.REST)

@@ -1,0 +1,1 @@
+"""Perception: the learned waypoint network (torch only here)."""

@@ -1,0 +1,1 @@
+"""Trajectory planning: firmware polynomials, min-snap segments, flatness and the view cone."""

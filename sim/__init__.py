@@ -1,0 +1,1 @@
+"""PyBullet simulation of the Crazyflie: vehicle model, firmware-like controller and commander."""

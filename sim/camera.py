@@ -1,0 +1,68 @@
+"""The simulated onboard camera: a PyBullet render from the vehicle's pose."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pybullet as p
+
+from flight.camera_config import CameraConfig
+from flight.frames import quat_to_matrix
+from flight.types import Frame, Pose
+
+
+class SimCamera:
+    """Renders the camera's view with PyBullet's TinyRenderer when a frame is asked for.
+
+    Differs from the AI-deck: no lens distortion, no noise, no motion blur or rolling
+    shutter, no Bayer pattern; the frame is rendered at the instant it is asked for, so
+    it has no transport latency.
+    """
+
+    def __init__(
+        self,
+        client: int,
+        config: CameraConfig,
+        pose: Callable[[], Pose],
+        now_s: Callable[[], float],
+    ) -> None:
+        self._client = client
+        self._config = config
+        self._pose = pose
+        self._now_s = now_s
+        self._projection = p.computeProjectionMatrixFOV(
+            fov=config.vertical_fov_deg,
+            aspect=config.width_px / config.height_px,
+            nearVal=config.near_m,
+            farVal=config.far_m,
+        )
+        pitch = np.radians(config.pitch_deg)
+        # Camera axes in the body frame: forward tilted up by the pitch, and its up vector.
+        self._forward_body = np.array([np.cos(pitch), 0.0, np.sin(pitch)])
+        self._up_body = np.array([-np.sin(pitch), 0.0, np.cos(pitch)])
+
+    def latest(self) -> Frame:
+        """Render and return the current view."""
+        pose = self._pose()
+        rotation = quat_to_matrix(pose.quat_xyzw)
+        eye = pose.position_m + rotation @ np.asarray(self._config.offset_m)
+        view = p.computeViewMatrix(
+            cameraEyePosition=eye,
+            cameraTargetPosition=eye + rotation @ self._forward_body,
+            cameraUpVector=rotation @ self._up_body,
+        )
+        _, _, rgba, _, _ = p.getCameraImage(
+            self._config.width_px,
+            self._config.height_px,
+            viewMatrix=view,
+            projectionMatrix=self._projection,
+            renderer=p.ER_TINY_RENDERER,
+            shadow=0,
+            flags=p.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=self._client,
+        )
+        image = np.asarray(rgba, dtype=np.uint8).reshape(
+            self._config.height_px, self._config.width_px, 4
+        )
+        return Frame(stamp_s=self._now_s(), rgb=np.ascontiguousarray(image[:, :, :3]))

@@ -1,0 +1,237 @@
+"""The firmware commander's setpoint semantics: streaming, watchdog level-hold, lock, stop."""
+
+from __future__ import annotations
+
+from enum import Enum
+
+import numpy as np
+
+from flight.frames import quat_to_yaw, yaw_to_quat
+from flight.types import FlatState, FullStateSetpoint, VehicleState
+from planning.flatness import setpoint_from_flat
+from planning.minsnap import EndCondition, plan_segment
+from planning.polynomial import PiecewisePolynomial
+
+COMMANDER_WDT_TIMEOUT_STABILIZE_S = 0.5
+"""Firmware ``COMMANDER_WDT_TIMEOUT_STABILIZE``: setpoint age at which it levels and holds z."""
+COMMANDER_WDT_TIMEOUT_SHUTDOWN_S = 2.0
+"""Firmware ``COMMANDER_WDT_TIMEOUT_SHUTDOWN``: setpoint age at which the motors stop, locked."""
+
+
+class CommanderMode(Enum):
+    """What the commander hands the controller."""
+
+    IDLE = "idle"
+    """No setpoint since start, reboot or stop: motors off."""
+    STREAMING = "streaming"
+    """The latest streamed setpoint is younger than the stabilize timeout."""
+    LEVEL_HOLD = "level_hold"
+    """Watchdog: level attitude, the last setpoint's altitude, horizontal velocity to zero."""
+    LOCKED = "locked"
+    """Watchdog or emergency stop: motors off, every setpoint ignored until a reboot."""
+    HIGH_LEVEL = "high_level"
+    """Following a plan of the high-level commander (take-off, go_to, land)."""
+
+
+class Commander:
+    """Which setpoint the controller tracks, with the firmware's watchdog.
+
+    Streaming a full-state setpoint puts the commander in STREAMING. When the latest one
+    is older than 0.5 s it switches to LEVEL_HOLD, older than 2 s to LOCKED (motors
+    stop; as the firmware's supervisor, only a reboot, :meth:`reset_lock`, unlocks it).
+    The watchdog runs only while a setpoint is being followed: after :meth:`stop`, or
+    before the first setpoint, the commander idles with the motors off and never locks.
+    Time is whatever clock the caller passes; the watchdog is evaluated on every call.
+
+    The high-level commander (:meth:`takeoff`, :meth:`go_to`, :meth:`land`) plans a
+    7th-order segment ending at rest, as the firmware's go_to does, from the plan it is
+    flying or else from the vehicle at rest; it has no watchdog (it runs onboard). As in
+    the firmware, a streamed setpoint preempts it, and after streaming it ignores
+    commands until :meth:`notify_setpoint_stop`, which holds the last setpoint.
+
+    Differs from the firmware: in LEVEL_HOLD the firmware commands roll = pitch = 0 and
+    no horizontal control at all (the vehicle drifts with its velocity); here the
+    setpoint holds the current horizontal position with zero velocity, so the vehicle
+    stays near level while it brakes. The yaw held is the last setpoint's (the firmware
+    holds a zero yaw rate). Locking does not depend on the vehicle flying. When a landing
+    ends the motors stop (on the real vehicle the ground station sends the stop).
+    """
+
+    def __init__(self) -> None:
+        self._mode = CommanderMode.IDLE
+        self._setpoint: FullStateSetpoint | None = None
+        self._setpoint_stamp_s = 0.0
+        self._level_quat_xyzw = yaw_to_quat(0.0)
+        self._plan: PiecewisePolynomial | None = None
+        self._plan_start_s = 0.0
+        self._stop_at_plan_end = False
+
+    @property
+    def mode(self) -> CommanderMode:
+        """The mode as of the last call that passed a time."""
+        return self._mode
+
+    @property
+    def locked(self) -> bool:
+        """Whether the commander ignores setpoints until :meth:`reset_lock`."""
+        return self._mode is CommanderMode.LOCKED
+
+    def set_setpoint(self, setpoint: FullStateSetpoint, now_s: float) -> bool:
+        """Stream a full-state setpoint (as ``send_full_state_setpoint``).
+
+        Args:
+            setpoint: the setpoint to track from now on.
+            now_s: the time it arrives (s).
+
+        Returns:
+            Whether it was accepted (False while locked).
+        """
+        self._run_watchdog(now_s)
+        if self.locked:
+            return False
+        self._mode = CommanderMode.STREAMING
+        self._setpoint = setpoint
+        self._setpoint_stamp_s = now_s
+        return True
+
+    def stop(self, now_s: float) -> None:
+        """Stop the motors (as ``send_stop_setpoint``); a later setpoint starts them again.
+
+        Args:
+            now_s: the time of the request (s).
+        """
+        self._run_watchdog(now_s)
+        if not self.locked:
+            self._mode = CommanderMode.IDLE
+            self._setpoint = None
+
+    def emergency_stop(self, now_s: float) -> None:
+        """Stop the motors and lock (as the supervisor's ``send_emergency_stop``).
+
+        Args:
+            now_s: the time of the request (s).
+        """
+        self._run_watchdog(now_s)
+        self._lock()
+
+    def notify_setpoint_stop(self, now_s: float) -> None:
+        """End streaming (as ``send_notify_setpoint_stop``): the high-level commander takes
+        over, holding the last setpoint.
+
+        Args:
+            now_s: the time of the request (s).
+        """
+        self._run_watchdog(now_s)
+        if self._mode in (CommanderMode.STREAMING, CommanderMode.LEVEL_HOLD) and self._setpoint:
+            last = self._setpoint
+            self._mode = CommanderMode.IDLE
+            hold = FlatState.at_rest(last.position_m, quat_to_yaw(last.quat_xyzw))
+            self._follow(hold, np.append(hold.position_m, hold.yaw_rad), 1.0, now_s, False)
+
+    def takeoff(
+        self, height_m: float, duration_s: float, now_s: float, state: VehicleState
+    ) -> bool:
+        """Climb to the absolute height ``height_m`` over ``duration_s``, keeping x, y and yaw.
+
+        Returns:
+            Whether the command was accepted (not while locked or streaming).
+        """
+        start = self._high_level_start(now_s, state)
+        target = np.append(start.position_m[:2], [height_m, start.yaw_rad])
+        return self._follow(start, target, duration_s, now_s, stop_at_end=False)
+
+    def go_to(
+        self, target: np.ndarray, duration_s: float, now_s: float, state: VehicleState
+    ) -> bool:
+        """Fly to ``[x, y, z, yaw]`` (world frame, m and rad), arriving at rest.
+
+        Returns:
+            Whether the command was accepted (not while locked or streaming).
+        """
+        start = self._high_level_start(now_s, state)
+        return self._follow(start, np.asarray(target, dtype=float), duration_s, now_s, False)
+
+    def land(self, height_m: float, duration_s: float, now_s: float, state: VehicleState) -> bool:
+        """Descend to the absolute height ``height_m`` and stop the motors there.
+
+        Returns:
+            Whether the command was accepted (not while locked or streaming).
+        """
+        start = self._high_level_start(now_s, state)
+        target = np.append(start.position_m[:2], [height_m, start.yaw_rad])
+        return self._follow(start, target, duration_s, now_s, stop_at_end=True)
+
+    def reset_lock(self) -> None:
+        """Unlock, as a reboot does: the commander idles until the next setpoint."""
+        self._mode = CommanderMode.IDLE
+        self._setpoint = None
+
+    def active_setpoint(self, now_s: float, state: VehicleState) -> FullStateSetpoint | None:
+        """The setpoint the controller should track now, or None for motors off.
+
+        Args:
+            now_s: the current time (s).
+            state: the vehicle's state (the level hold keeps its horizontal position).
+        """
+        self._run_watchdog(now_s)
+        if self._mode is CommanderMode.STREAMING:
+            return self._setpoint
+        if self._mode is CommanderMode.LEVEL_HOLD and self._setpoint is not None:
+            return self._level_hold(state, self._setpoint)
+        if self._mode is CommanderMode.HIGH_LEVEL and self._plan is not None:
+            elapsed_s = now_s - self._plan_start_s
+            if self._stop_at_plan_end and elapsed_s >= self._plan.duration_s:
+                self.stop(now_s)
+                return None
+            return setpoint_from_flat(self._plan.sample(elapsed_s))
+        return None
+
+    def _high_level_start(self, now_s: float, state: VehicleState) -> FlatState:
+        if self._mode is CommanderMode.HIGH_LEVEL and self._plan is not None:
+            return self._plan.sample(now_s - self._plan_start_s)
+        return FlatState.at_rest(state.position_m, quat_to_yaw(state.quat_xyzw))
+
+    def _follow(
+        self,
+        start: FlatState,
+        target: np.ndarray,
+        duration_s: float,
+        now_s: float,
+        stop_at_end: bool,
+    ) -> bool:
+        self._run_watchdog(now_s)
+        if self._mode in (CommanderMode.LOCKED, CommanderMode.STREAMING, CommanderMode.LEVEL_HOLD):
+            return False
+        self._plan = plan_segment(start, target, duration_s, EndCondition.REST)
+        self._plan_start_s = now_s
+        self._stop_at_plan_end = stop_at_end
+        self._mode = CommanderMode.HIGH_LEVEL
+        self._setpoint = None
+        return True
+
+    def _run_watchdog(self, now_s: float) -> None:
+        if self._mode not in (CommanderMode.STREAMING, CommanderMode.LEVEL_HOLD):
+            return
+        age_s = now_s - self._setpoint_stamp_s
+        if age_s > COMMANDER_WDT_TIMEOUT_SHUTDOWN_S:
+            self._lock()
+        elif age_s > COMMANDER_WDT_TIMEOUT_STABILIZE_S and self._setpoint is not None:
+            if self._mode is CommanderMode.STREAMING:
+                self._level_quat_xyzw = yaw_to_quat(quat_to_yaw(self._setpoint.quat_xyzw))
+            self._mode = CommanderMode.LEVEL_HOLD
+
+    def _lock(self) -> None:
+        self._mode = CommanderMode.LOCKED
+        self._setpoint = None
+
+    def _level_hold(self, state: VehicleState, last: FullStateSetpoint) -> FullStateSetpoint:
+        zero = np.zeros(3)
+        position = state.position_m.copy()
+        position[2] = last.position_m[2]
+        return FullStateSetpoint(
+            position_m=position,
+            velocity_mps=zero,
+            acceleration_mps2=zero,
+            quat_xyzw=self._level_quat_xyzw,
+            body_rates_radps=zero,
+        )

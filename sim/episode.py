@@ -1,0 +1,88 @@
+"""One simulated episode through the navigation loop, and its outcome record."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+from flight.interfaces import Policy
+from flight.loop import FlightResult, NavigationLoop
+from sim.profile import SimProfile
+from sim.scene import Scene
+from sim.world import SimWorld
+
+SUCCESS_RADIUS_M = 0.3  # the paper's success criterion
+
+
+@dataclass(frozen=True)
+class EpisodeOutcome:
+    """The outcome of one simulated flight, as ``sim.fly --json`` writes it.
+
+    Attributes:
+        success: reached within ``SUCCESS_RADIUS_M`` of the goal without collision.
+        outcome: ``reached``, ``collided`` or ``timeout``.
+        collided: the vehicle touched a scene body.
+        final_distance_m: distance to the goal when the outcome was decided.
+        time_s: simulated flight time.
+        path_length_m: distance flown.
+        min_clearance_m: closest approach to a wall or box; None without obstacles.
+        replans: decisions taken by the policy.
+        policy: policy name.
+        scene: scene name.
+        wall_time_s: host time the flight took.
+    """
+
+    success: bool
+    outcome: str
+    collided: bool
+    final_distance_m: float
+    time_s: float
+    path_length_m: float
+    min_clearance_m: float | None
+    replans: int
+    policy: str
+    scene: str
+    wall_time_s: float
+
+    def to_dict(self) -> dict[str, object]:
+        """The outcome as a JSON-ready dict."""
+        return asdict(self)
+
+
+def run_episode(
+    profile: SimProfile,
+    scene: Scene,
+    start_m: Sequence[float],
+    goal_m: Sequence[float],
+    policy: Policy,
+    start_yaw_rad: float = 0.0,
+    gui: bool = False,
+) -> tuple[EpisodeOutcome, FlightResult]:
+    """Fly ``policy`` from ``start_m`` (hovering) to ``goal_m`` in ``scene``."""
+    wall_start_s = time.perf_counter()
+    with SimWorld(profile, scene, start_m, start_yaw_rad, gui=gui) as world:
+        loop = NavigationLoop(
+            world.vehicle, world.camera, world.clock, policy, profile.navigation, [world.check]
+        )
+        result = loop.fly_to(goal_m)
+        collided = world.collided
+        min_clearance_m = world.min_clearance_m
+    outcome = EpisodeOutcome(
+        success=(
+            result.outcome == "reached"
+            and not collided
+            and result.final_distance_m <= SUCCESS_RADIUS_M
+        ),
+        outcome=result.outcome,
+        collided=collided,
+        final_distance_m=round(result.final_distance_m, 4),
+        time_s=round(result.time_s, 3),
+        path_length_m=round(result.path_length_m, 4),
+        min_clearance_m=None if min_clearance_m is None else round(min_clearance_m, 4),
+        replans=result.replans,
+        policy=policy.name,
+        scene=scene.name,
+        wall_time_s=round(time.perf_counter() - wall_start_s, 3),
+    )
+    return outcome, result

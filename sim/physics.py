@@ -1,0 +1,158 @@
+"""The in-process simulation: a PyBullet world with one Crazyflie, its commander and controller."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pybullet as p
+
+from flight.types import VehicleState
+from sim.commander import Commander
+from sim.controller import GeometricController
+from sim.quadrotor import SimulatedCrazyflie
+from sim.vehicle_params import GRAVITY_MPS2, VehicleParams
+
+_MOTORS_OFF_N = (0.0, 0.0, 0.0, 0.0)
+
+
+class Physics:
+    """A PyBullet client with a ground plane and one simulated Crazyflie, stepped in lockstep.
+
+    Every :meth:`step` runs, like the firmware's stabilizer loop, commander -> controller
+    -> motors, then one fixed PyBullet step. The vehicle starts at rest on the floor at
+    the origin with the motors off; the commander idles until a setpoint arrives.
+
+    Differs from hardware: the controller sees the ground truth (no estimator, sensor
+    noise or latency) and runs at the physics rate.
+    """
+
+    def __init__(self, params: VehicleParams, physics_hz: float = 500.0, gui: bool = False) -> None:
+        """Connect a PyBullet client and build the world.
+
+        Args:
+            params: the vehicle.
+            physics_hz: physics and controller rate (Hz).
+            gui: open the PyBullet GUI instead of running headless.
+
+        Raises:
+            ValueError: ``physics_hz`` is not positive.
+            RuntimeError: PyBullet could not connect.
+        """
+        if not physics_hz > 0.0:
+            raise ValueError(f"physics_hz must be positive, got {physics_hz}")
+        self._physics_hz = float(physics_hz)
+        self._dt_s = 1.0 / self._physics_hz
+        self._client = p.connect(p.GUI if gui else p.DIRECT)
+        if self._client < 0:
+            raise RuntimeError("could not connect to PyBullet" + (" (GUI)" if gui else ""))
+        self._connected = True
+        p.setGravity(0.0, 0.0, -GRAVITY_MPS2, physicsClientId=self._client)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=self._dt_s, numSubSteps=0, physicsClientId=self._client
+        )
+        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=self._client)
+        self._floor_id = p.createMultiBody(0.0, plane, physicsClientId=self._client)
+        self._vehicle = SimulatedCrazyflie(params, self._client)
+        self._commander = Commander()
+        self._controller = GeometricController(params)
+        self._steps = 0
+        self._motors_running = False
+
+    @property
+    def client(self) -> int:
+        """The PyBullet physics client id (add scene bodies through it)."""
+        return self._client
+
+    @property
+    def physics_hz(self) -> float:
+        """Physics and controller rate (Hz)."""
+        return self._physics_hz
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time since the world was built (s)."""
+        return self._steps * self._dt_s
+
+    @property
+    def floor_id(self) -> int:
+        """Body id of the ground plane (z = 0)."""
+        return self._floor_id
+
+    @property
+    def drone_id(self) -> int:
+        """Body id of the vehicle."""
+        return self._vehicle.body_id
+
+    @property
+    def commander(self) -> Commander:
+        """The commander that receives setpoints."""
+        return self._commander
+
+    @property
+    def vehicle(self) -> SimulatedCrazyflie:
+        """The simulated vehicle body (motor state included)."""
+        return self._vehicle
+
+    @property
+    def motors_running(self) -> bool:
+        """Whether the last step drove the motors from a setpoint (False: commanded off)."""
+        return self._motors_running
+
+    def reset(
+        self, position_m: np.ndarray | Sequence[float], yaw_rad: float = 0.0, hovering: bool = False
+    ) -> None:
+        """Place the vehicle at rest and reboot its commander and controller; time goes on.
+
+        Args:
+            position_m: centre-of-mass position, world frame.
+            yaw_rad: heading.
+            hovering: start the motors at hover thrust instead of stopped.
+        """
+        self._vehicle.reset(position_m, yaw_rad, hovering)
+        self._commander.reset_lock()
+        self._controller.reset()
+        self._motors_running = False
+
+    def step(self) -> None:
+        """Advance one physics step: commander -> controller -> motors -> PyBullet."""
+        now_s = self.time_s
+        state = self._vehicle.state(now_s)
+        setpoint = self._commander.active_setpoint(now_s, state)
+        if setpoint is None:
+            if self._motors_running:
+                self._controller.reset()
+                self._motors_running = False
+            self._vehicle.apply(_MOTORS_OFF_N, self._dt_s)
+        else:
+            self._motors_running = True
+            commands = self._controller.motor_thrusts_n(state, setpoint, self._dt_s)
+            self._vehicle.apply(commands, self._dt_s)
+        p.stepSimulation(physicsClientId=self._client)
+        self._steps += 1
+
+    def step_for(self, duration_s: float) -> None:
+        """Advance ``duration_s`` seconds, rounded to the nearest whole number of steps."""
+        for _ in range(round(duration_s * self._physics_hz)):
+            self.step()
+
+    def state(self) -> VehicleState:
+        """The vehicle's ground-truth state now."""
+        return self._vehicle.state(self.time_s)
+
+    def contact_body_ids(self) -> set[int]:
+        """Ids of the bodies touching the vehicle after the last step (the floor included)."""
+        contacts = p.getContactPoints(bodyA=self._vehicle.body_id, physicsClientId=self._client)
+        return {contact[2] for contact in contacts}
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client (idempotent)."""
+        if self._connected:
+            p.disconnect(physicsClientId=self._client)
+            self._connected = False
+
+    def __enter__(self) -> Physics:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()

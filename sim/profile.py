@@ -1,0 +1,60 @@
+"""The simulated-flight profile (``configs/sim.yaml``): vehicle, physics, camera, loop."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from flight.camera_config import CameraConfig
+from flight.config import load_config
+from flight.loop import NavigationConfig
+
+DEFAULT_PROFILE = Path(__file__).resolve().parent.parent / "configs" / "sim.yaml"
+
+
+@dataclass(frozen=True)
+class SimProfile:
+    """Settings of a simulated flight.
+
+    Attributes:
+        vehicle: vehicle name (``configs/vehicles/NAME.yaml``) or path.
+        physics_hz: physics and attitude-controller rate.
+        camera: the onboard camera.
+        navigation: the navigation loop; its view cone must fit inside the camera's view.
+        direct_max_step_m: how far ahead the ``direct`` policy places its waypoint.
+    """
+
+    vehicle: str
+    camera: CameraConfig
+    navigation: NavigationConfig
+    physics_hz: float = 500.0
+    direct_max_step_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        cone = self.navigation.view_cone
+        if cone.horizontal_fov_deg > self.camera.horizontal_fov_deg + 1e-9:
+            raise ValueError(
+                f"navigation.view_cone.horizontal_fov_deg ({cone.horizontal_fov_deg}) must not "
+                f"exceed camera.horizontal_fov_deg ({self.camera.horizontal_fov_deg})"
+            )
+        if cone.vertical_fov_deg > self.camera.vertical_fov_deg + 1e-9:
+            raise ValueError(
+                f"navigation.view_cone.vertical_fov_deg ({cone.vertical_fov_deg}) must not "
+                f"exceed the camera's vertical field of view ({self.camera.vertical_fov_deg:.1f})"
+            )
+        if abs(cone.camera_pitch_deg - self.camera.pitch_deg) > 1e-9:
+            raise ValueError(
+                "navigation.view_cone.camera_pitch_deg must equal camera.pitch_deg "
+                f"({cone.camera_pitch_deg} != {self.camera.pitch_deg})"
+            )
+        if self.physics_hz < 100.0:
+            raise ValueError(f"physics_hz must be at least 100, got {self.physics_hz}")
+
+
+def load_sim_profile(path: str | Path = DEFAULT_PROFILE) -> SimProfile:
+    """Load and validate a simulated-flight profile.
+
+    Raises:
+        ConfigError: the file is invalid; the message names the file and key.
+    """
+    return load_config(path, SimProfile)

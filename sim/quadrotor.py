@@ -1,0 +1,195 @@
+"""The simulated Crazyflie body in PyBullet: motor lag, thrust, yaw reaction torque, drag."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pybullet as p
+
+from flight.frames import quat_to_matrix, yaw_to_quat
+from flight.types import VehicleState
+from sim.vehicle_params import PITCH_SIGNS, ROLL_SIGNS, YAW_SIGNS, VehicleParams
+
+
+class SimulatedCrazyflie:
+    """A rigid body with four first-order motors in a PyBullet client.
+
+    Each motor's thrust follows its command (clamped to [0, max]) with the exact
+    discretisation of ``tau dT/dt = T_cmd - T``. The body gets the motors' thrusts
+    along body z, their roll/pitch moments from the arm positions (motor layout of
+    :mod:`sim.vehicle_params`), their yaw reaction torques and linear drag ``d * v_body``.
+    The four motor forces are applied as their resultant force at the centre of mass
+    plus the resultant torque (the same rigid-body effect as four forces at the arm
+    positions, in two PyBullet calls), both rotated to the world frame here and
+    applied in ``WORLD_FRAME``.
+
+    Differs from hardware: the motors' thrust itself is first order (a real rotor's
+    speed is, and thrust goes with its square), thrust does not sag with the battery,
+    and there is no ground effect, downwash, blade flapping or propeller gyroscopic
+    torque. The collision shape is a cylinder around body and propellers.
+    """
+
+    def __init__(self, params: VehicleParams, client: int) -> None:
+        """Create the body, resting on z = 0, in ``client``.
+
+        Args:
+            params: the vehicle's physical parameters.
+            client: the PyBullet physics client id.
+        """
+        self._params = params
+        self._client = client
+        shape = p.createCollisionShape(
+            p.GEOM_CYLINDER,
+            radius=params.body_radius_m,
+            height=params.body_height_m,
+            physicsClientId=client,
+        )
+        self._body_id = p.createMultiBody(
+            baseMass=params.mass_kg,
+            baseCollisionShapeIndex=shape,
+            basePosition=[0.0, 0.0, 0.5 * params.body_height_m],
+            baseInertialFramePosition=[0.0, 0.0, 0.0],
+            physicsClientId=client,
+        )
+        p.changeDynamics(
+            self._body_id,
+            -1,
+            localInertiaDiagonal=list(params.inertia_kgm2),
+            linearDamping=0.0,
+            angularDamping=0.0,
+            physicsClientId=client,
+        )
+        self._motor_offset_m = params.arm_length_m / math.sqrt(2.0)
+        self._motor_thrusts_n = [0.0, 0.0, 0.0, 0.0]
+        self._rotation_quat: tuple[float, ...] = ()
+        self._rotation: list[list[float]] = []
+
+    @property
+    def body_id(self) -> int:
+        """The PyBullet body id of the vehicle."""
+        return self._body_id
+
+    @property
+    def motor_thrusts_n(self) -> np.ndarray:
+        """The motors' current thrusts, M1..M4 (N)."""
+        return np.array(self._motor_thrusts_n)
+
+    def reset(
+        self, position_m: np.ndarray | Sequence[float], yaw_rad: float = 0.0, hovering: bool = False
+    ) -> None:
+        """Place the vehicle at rest, level.
+
+        Args:
+            position_m: centre-of-mass position, world frame.
+            yaw_rad: heading.
+            hovering: start the motors at hover thrust instead of stopped.
+        """
+        position = [float(value) for value in position_m]
+        if len(position) != 3:
+            raise ValueError(f"position_m must have 3 values, got {position_m}")
+        p.resetBasePositionAndOrientation(
+            self._body_id, position, yaw_to_quat(yaw_rad).tolist(), physicsClientId=self._client
+        )
+        p.resetBaseVelocity(
+            self._body_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=self._client
+        )
+        thrust_n = self._params.hover_thrust_per_motor_n if hovering else 0.0
+        self._motor_thrusts_n = [thrust_n] * 4
+
+    def apply(self, motor_commands_n: np.ndarray | Sequence[float], dt_s: float) -> None:
+        """Advance the motors by ``dt_s`` and apply their forces for the next physics step.
+
+        PyBullet clears external forces after every step: call once per step.
+
+        Args:
+            motor_commands_n: thrust commands of M1..M4 (N); clamped to [0, max].
+            dt_s: the physics step (s).
+
+        Raises:
+            ValueError: not 4 commands, or ``dt_s`` not positive.
+        """
+        if len(motor_commands_n) != 4:
+            raise ValueError(f"expected 4 motor commands, got {len(motor_commands_n)}")
+        if not dt_s > 0.0:
+            raise ValueError(f"dt_s must be positive, got {dt_s}")
+        max_n = self._params.max_thrust_per_motor_n
+        alpha = -math.expm1(-dt_s / self._params.motor_time_constant_s)
+        thrusts = self._motor_thrusts_n
+        for i in range(4):
+            command = min(max(float(motor_commands_n[i]), 0.0), max_n)
+            thrusts[i] += alpha * (command - thrusts[i])
+
+        position, quat = p.getBasePositionAndOrientation(
+            self._body_id, physicsClientId=self._client
+        )
+        velocity, _ = p.getBaseVelocity(self._body_id, physicsClientId=self._client)
+        r = self._rotation_of(quat)
+        drag = self._params.drag_coeffs_n_per_mps
+        v_body = [
+            r[0][i] * velocity[0] + r[1][i] * velocity[1] + r[2][i] * velocity[2] for i in range(3)
+        ]
+        force_body = (
+            drag[0] * v_body[0],
+            drag[1] * v_body[1],
+            drag[2] * v_body[2] + thrusts[0] + thrusts[1] + thrusts[2] + thrusts[3],
+        )
+        offset = self._motor_offset_m
+        torque_body = (
+            offset * _signed_sum(ROLL_SIGNS, thrusts),
+            offset * _signed_sum(PITCH_SIGNS, thrusts),
+            self._params.torque_per_thrust_m * _signed_sum(YAW_SIGNS, thrusts),
+        )
+        p.applyExternalForce(
+            self._body_id,
+            -1,
+            [_dot(row, force_body) for row in r],
+            position,
+            p.WORLD_FRAME,
+            physicsClientId=self._client,
+        )
+        p.applyExternalTorque(
+            self._body_id,
+            -1,
+            [_dot(row, torque_body) for row in r],
+            p.WORLD_FRAME,
+            physicsClientId=self._client,
+        )
+
+    def state(self, now_s: float) -> VehicleState:
+        """Ground-truth state.
+
+        Args:
+            now_s: the stamp to give it (s).
+
+        Returns:
+            Position and velocity in the world frame, body rates in the body frame.
+        """
+        position, quat = p.getBasePositionAndOrientation(
+            self._body_id, physicsClientId=self._client
+        )
+        velocity, omega_world = p.getBaseVelocity(self._body_id, physicsClientId=self._client)
+        r = self._rotation_of(quat)
+        body_rates = np.array(
+            [
+                r[0][i] * omega_world[0] + r[1][i] * omega_world[1] + r[2][i] * omega_world[2]
+                for i in range(3)
+            ]
+        )
+        return VehicleState(now_s, position, velocity, quat, body_rates)
+
+    def _rotation_of(self, quat: tuple[float, ...]) -> list[list[float]]:
+        # apply() and state() read the same pose between two physics steps: convert once.
+        if quat != self._rotation_quat:
+            self._rotation = quat_to_matrix(np.asarray(quat)).tolist()
+            self._rotation_quat = quat
+        return self._rotation
+
+
+def _dot(row: list[float], vector: tuple[float, float, float]) -> float:
+    return row[0] * vector[0] + row[1] * vector[1] + row[2] * vector[2]
+
+
+def _signed_sum(signs: tuple[float, float, float, float], values: list[float]) -> float:
+    return signs[0] * values[0] + signs[1] * values[1] + signs[2] * values[2] + signs[3] * values[3]

@@ -1,0 +1,94 @@
+"""A simulated flight world: physics, scene, camera, backends and episode judging."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pybullet as p
+
+from flight.loop import Outcome
+from flight.types import FullStateSetpoint, VehicleState
+from sim.backends import LockstepClock, SimPoseSource, SimVehicle
+from sim.camera import SimCamera
+from sim.physics import Physics
+from sim.profile import SimProfile
+from sim.scene import Scene, build_scene
+from sim.vehicle_params import load_vehicle
+
+CLEARANCE_HORIZON_M = 50.0
+
+
+class StartBlockedError(ValueError):
+    """The requested start position is inside or touching an obstacle."""
+
+
+class SimWorld:
+    """One simulated flight: the vehicle hovering at ``start_m`` in ``scene``.
+
+    Collisions are contacts of the vehicle with any scene body (floor included),
+    checked after every physics step. Clearance is the distance from the vehicle's
+    collision shape to the nearest wall or box, sampled at every loop tick.
+    """
+
+    def __init__(
+        self,
+        profile: SimProfile,
+        scene: Scene,
+        start_m: Sequence[float],
+        start_yaw_rad: float = 0.0,
+        gui: bool = False,
+    ) -> None:
+        self.scene = scene
+        self.physics = Physics(load_vehicle(profile.vehicle), profile.physics_hz, gui=gui)
+        client = self.physics.client
+        self.obstacle_ids = build_scene(client, scene, self.physics.floor_id)
+        start = np.asarray(start_m, dtype=float)
+        self.physics.reset(start, start_yaw_rad, hovering=True)
+        clearance_m = self._clearance_m()
+        if clearance_m is not None and clearance_m <= 0.0:
+            self.close()
+            raise StartBlockedError(f"start {start.tolist()} is inside an obstacle of {scene.name}")
+        self.physics.commander.set_setpoint(FullStateSetpoint.hover(start, start_yaw_rad), 0.0)
+        self.collided = False
+        self.min_clearance_m: float | None = clearance_m
+        self.clock = LockstepClock(self.physics, on_step=self._detect_collision)
+        self.vehicle = SimVehicle(self.physics, armed=True)
+        self.pose_source = SimPoseSource(self.physics)
+        self.camera = SimCamera(client, profile.camera, self.pose_source.latest, self.clock.now_s)
+
+    def check(self, now_s: float, state: VehicleState) -> Outcome | None:
+        """Episode check for the loop: ``collided`` after any contact; records clearance."""
+        clearance_m = self._clearance_m()
+        if clearance_m is not None:
+            self.min_clearance_m = min(clearance_m, self.min_clearance_m or np.inf)
+        return "collided" if self.collided else None
+
+    def close(self) -> None:
+        """Disconnect the physics client."""
+        self.physics.close()
+
+    def __enter__(self) -> SimWorld:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def _detect_collision(self) -> None:
+        if not self.collided and self.physics.contact_body_ids():
+            self.collided = True
+
+    def _clearance_m(self) -> float | None:
+        if not self.obstacle_ids:
+            return None
+        nearest_m = CLEARANCE_HORIZON_M
+        for body_id in self.obstacle_ids:
+            points = p.getClosestPoints(
+                self.physics.drone_id,
+                body_id,
+                distance=CLEARANCE_HORIZON_M,
+                physicsClientId=self.physics.client,
+            )
+            for point in points:
+                nearest_m = min(nearest_m, point[8])
+        return float(nearest_m)

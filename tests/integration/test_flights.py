@@ -1,0 +1,127 @@
+"""Whole simulated flights through the navigation loop, asserting on their outcomes."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flight.policies import DirectPolicy
+from sim.episode import run_episode
+from sim.profile import load_sim_profile
+from sim.scene import load_scene
+
+ROOT = Path(__file__).resolve().parents[2]
+OUTCOME_KEYS = {
+    "success",
+    "outcome",
+    "collided",
+    "final_distance_m",
+    "time_s",
+    "path_length_m",
+    "min_clearance_m",
+    "replans",
+    "policy",
+    "scene",
+}
+
+
+def fly(scene: str, start: tuple, goal: tuple, yaw_rad: float = 0.0, **navigation: object):
+    profile = load_sim_profile()
+    if navigation:
+        profile = dataclasses.replace(
+            profile, navigation=dataclasses.replace(profile.navigation, **navigation)
+        )
+    policy = DirectPolicy(profile.direct_max_step_m)
+    return run_episode(profile, load_scene(scene), start, goal, policy, yaw_rad)
+
+
+def test_direct_flight_in_the_empty_scene_reaches_the_goal() -> None:
+    outcome, result = fly("empty", (0, 0, 1), (2, 1, 1))
+    assert outcome.success and outcome.outcome == "reached" and not outcome.collided
+    assert outcome.final_distance_m <= 0.3
+    assert outcome.time_s <= 15.0
+    assert outcome.min_clearance_m is None
+    assert outcome.path_length_m >= np.hypot(2, 1) - 0.3
+    assert outcome.path_length_m < 1.3 * np.hypot(2, 1)
+    assert outcome.replans >= 2
+    assert outcome.wall_time_s < outcome.time_s
+    assert result.timing.rate_hz == pytest.approx(100.0, rel=0.01)
+    assert result.timing.gap_max_ms <= 10.0 + 2.0 + 1e-6  # one physics step of jitter at most
+    heights = result.track[:, 3]
+    assert np.all(np.abs(heights - 1.0) < 0.15)  # a level flight stays level
+
+
+def test_flight_in_the_room_keeps_clear_of_the_boxes() -> None:
+    outcome, _ = fly("room", (0, 0, 1), (3, 1, 1.2))
+    assert outcome.success
+    assert outcome.min_clearance_m is not None and 0.0 < outcome.min_clearance_m < 2.0
+
+
+def test_flying_straight_into_a_box_is_a_collision() -> None:
+    outcome, result = fly("room", (0, 0, 0.5), (2.5, 0, 0.5))
+    assert outcome.outcome == "collided" and outcome.collided and not outcome.success
+    assert 0.8 < result.track[-1, 1] < 1.2  # stopped at the box's face (x = 1.0 m)
+
+
+def test_a_flight_that_runs_out_of_time_is_a_timeout() -> None:
+    outcome, _ = fly("empty", (0, 0, 1), (8, 0, 1), timeout_s=2.0)
+    assert outcome.outcome == "timeout" and not outcome.success
+    assert outcome.time_s == pytest.approx(2.0, abs=0.02)
+    assert outcome.final_distance_m > 4.0
+
+
+def test_a_goal_behind_turns_in_place_first() -> None:
+    outcome, result = fly("empty", (0, 0, 1), (-2, 0.5, 1), yaw_rad=0.0)
+    assert outcome.success
+    first = result.decisions[0]
+    assert first.turn_in_place
+    assert np.linalg.norm(first.clipped.position_m) == 0.0
+    assert abs(first.clipped.yaw_rad) > np.radians(90)
+
+
+def test_the_same_flight_twice_is_identical() -> None:
+    first, _ = fly("room", (0, 0, 1), (3, 1, 1.2))
+    second, _ = fly("room", (0, 0, 1), (3, 1, 1.2))
+    keys = ("final_distance_m", "time_s", "path_length_m", "min_clearance_m", "replans")
+    assert [getattr(first, k) for k in keys] == [getattr(second, k) for k in keys]
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "sim.fly", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_sim_fly_writes_the_outcome_json(tmp_path: Path) -> None:
+    out = tmp_path / "out.json"
+    args = ["--scene", "empty", "--start", "0", "0", "1", "--goal", "2", "1", "1"]
+    completed = run_cli(*args, "--policy", "direct", "--json", str(out))
+    assert completed.returncode == 0, completed.stderr
+    assert "SUCCESS" in completed.stdout
+    record = json.loads(out.read_text())
+    assert set(record) >= OUTCOME_KEYS
+    assert record["success"] is True and record["final_distance_m"] <= 0.3
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--scene", "attic"], "unknown scene 'attic'"),
+        (["--start", "1.2", "0", "0.5"], "inside an obstacle"),
+        (["--goal", "nan", "0", "1"], "--goal must be three finite numbers"),
+    ],
+)
+def test_sim_fly_refuses_bad_input_with_a_clear_error(args: list[str], message: str) -> None:
+    completed = run_cli("--scene", "room", *args) if args[0] != "--scene" else run_cli(*args)
+    assert completed.returncode == 2
+    assert message in completed.stderr

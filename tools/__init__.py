@@ -1,0 +1,1 @@
+"""Command-line tools around flights: benchmarks, and later data generation and evaluation."""

@@ -1,0 +1,44 @@
+"""``python -m tools.bench NAME [--json PATH]``: run a benchmark and report medians.
+
+Benchmarks:
+    planner: min-snap closed form (single and batched) against the stacked linear solve.
+    sim: physics real-time factor with the controller in the loop, camera frame time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from tools import bench_planner, bench_sim
+
+BENCHMARKS: dict[str, Callable[[], dict[str, float]]] = {
+    "planner": bench_planner.run,
+    "sim": bench_sim.run,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the named benchmark, print its figures and optionally write them as JSON."""
+    parser = argparse.ArgumentParser(
+        prog="python -m tools.bench",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("name", choices=sorted(BENCHMARKS))
+    parser.add_argument("--json", type=Path, metavar="PATH", help="write the figures as JSON")
+    args = parser.parse_args(argv)
+    figures = BENCHMARKS[args.name]()
+    for key, value in figures.items():
+        print(f"{key:40s} {value:.6g}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
