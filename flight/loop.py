@@ -23,6 +23,8 @@ from planning.view_cone import ViewCone, clip_waypoint
 
 Outcome = Literal["reached", "collided", "timeout"]
 
+LANDING_SETTLE_S = 0.5  # wait after a landing's planned end before stopping the motors
+
 # A check run every tick; it returns an outcome that ends the flight, or None.
 EpisodeCheck = Callable[[float, VehicleState], Outcome | None]
 
@@ -210,7 +212,9 @@ class NavigationLoop:
         config = self._config
         if config.after_arrival == "land":
             self._vehicle.land(config.land_duration_s)
-            self._clock.sleep_until_s(self._clock.now_s() + config.land_duration_s)
+            settled_s = self._clock.now_s() + config.land_duration_s + LANDING_SETTLE_S
+            self._clock.sleep_until_s(settled_s)
+            self._vehicle.stop()
             return
         hold = FullStateSetpoint.hover(goal, yaw_rad)
         pacer = Pacer(self._clock, config.setpoint_rate_hz)

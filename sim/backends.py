@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 from flight.frames import tilt_rad
@@ -17,13 +18,21 @@ NOMINAL_BATTERY_V = 4.0
 class LockstepClock:
     """Flight time is physics time: sleeping steps the simulation.
 
-    ``on_step`` callbacks run after every physics step (collision detection).
+    ``on_step`` runs after every physics step (collision detection). With ``real_time``
+    the clock also waits on the host clock so the flight plays at real speed (for the
+    GUI); otherwise it runs as fast as the host allows.
     """
 
-    def __init__(self, physics: Physics, on_step: Callable[[], None] | None = None) -> None:
+    def __init__(
+        self,
+        physics: Physics,
+        on_step: Callable[[], None] | None = None,
+        real_time: bool = False,
+    ) -> None:
         self._physics = physics
         self._on_step = on_step
         self._half_step_s = 0.5 / physics.physics_hz
+        self._wall_offset_s = time.monotonic() - physics.time_s if real_time else None
 
     def now_s(self) -> float:
         """Simulated seconds since the world was created."""
@@ -35,6 +44,10 @@ class LockstepClock:
             self._physics.step()
             if self._on_step is not None:
                 self._on_step()
+        if self._wall_offset_s is not None:
+            lead_s = self._wall_offset_s + self._physics.time_s - time.monotonic()
+            if lead_s > 0:
+                time.sleep(lead_s)
 
 
 class SimVehicle:

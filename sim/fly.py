@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -62,6 +63,9 @@ def main(argv: list[str] | None = None) -> int:
         if not np.all(np.isfinite(getattr(args, flag))):
             print(f"error: --{flag} must be three finite numbers", file=sys.stderr)
             return 2
+    if args.gui and not os.environ.get("DISPLAY"):
+        print("error: --gui needs a display (DISPLAY is not set)", file=sys.stderr)
+        return 2
     try:
         profile = load_sim_profile(args.config)
         scene = load_scene(args.scene)

@@ -28,7 +28,8 @@ class SimWorld:
 
     Collisions are contacts of the vehicle with any scene body (floor included),
     checked after every physics step. Clearance is the distance from the vehicle's
-    collision shape to the nearest wall or box, sampled at every loop tick.
+    collision shape to the nearest wall or box, sampled at every loop tick. With ``gui``
+    the PyBullet window opens and the flight plays in real time.
     """
 
     def __init__(
@@ -52,7 +53,7 @@ class SimWorld:
         self.physics.commander.set_setpoint(FullStateSetpoint.hover(start, start_yaw_rad), 0.0)
         self.collided = False
         self.min_clearance_m: float | None = clearance_m
-        self.clock = LockstepClock(self.physics, on_step=self._detect_collision)
+        self.clock = LockstepClock(self.physics, self._detect_collision, real_time=gui)
         self.vehicle = SimVehicle(self.physics, armed=True)
         self.pose_source = SimPoseSource(self.physics)
         self.camera = SimCamera(client, profile.camera, self.pose_source.latest, self.clock.now_s)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,10 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flight.loop import NavigationLoop
 from flight.policies import DirectPolicy
 from sim.episode import run_episode
 from sim.profile import load_sim_profile
 from sim.scene import load_scene
+from sim.world import SimWorld
 
 ROOT = Path(__file__).resolve().parents[2]
 OUTCOME_KEYS = {
@@ -85,6 +88,22 @@ def test_a_goal_behind_turns_in_place_first() -> None:
     assert abs(first.clipped.yaw_rad) > np.radians(90)
 
 
+def test_landing_after_arrival_sets_the_vehicle_down() -> None:
+    profile = load_sim_profile()
+    navigation = dataclasses.replace(profile.navigation, after_arrival="land")
+    profile = dataclasses.replace(profile, navigation=navigation)
+    with SimWorld(profile, load_scene("empty"), (0, 0, 1)) as world:
+        loop = NavigationLoop(
+            world.vehicle, world.camera, world.clock, DirectPolicy(), navigation, [world.check]
+        )
+        result = loop.fly_to((1.5, 0.5, 1.0))
+        assert result.outcome == "reached"
+        state = world.vehicle.state()
+        telemetry = world.vehicle.telemetry()
+    assert state.position_m[2] < 0.05 and np.linalg.norm(state.position_m[:2] - (1.5, 0.5)) < 0.3
+    assert not telemetry.flying and not telemetry.locked
+
+
 def test_the_same_flight_twice_is_identical() -> None:
     first, _ = fly("room", (0, 0, 1), (3, 1, 1.2))
     second, _ = fly("room", (0, 0, 1), (3, 1, 1.2))
@@ -93,13 +112,9 @@ def test_the_same_flight_twice_is_identical() -> None:
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "sim.fly", *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    command = [sys.executable, "-m", "sim.fly", *args]
+    return subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=120, env=env)
 
 
 def test_sim_fly_writes_the_outcome_json(tmp_path: Path) -> None:
@@ -119,6 +134,7 @@ def test_sim_fly_writes_the_outcome_json(tmp_path: Path) -> None:
         (["--scene", "attic"], "unknown scene 'attic'"),
         (["--start", "1.2", "0", "0.5"], "inside an obstacle"),
         (["--goal", "nan", "0", "1"], "--goal must be three finite numbers"),
+        (["--gui"], "--gui needs a display"),
     ],
 )
 def test_sim_fly_refuses_bad_input_with_a_clear_error(args: list[str], message: str) -> None:

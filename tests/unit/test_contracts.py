@@ -5,6 +5,7 @@ New backends (SITL stand-ins, hardware) join by adding a fixture parameter.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 
 import numpy as np
@@ -14,6 +15,7 @@ from flight.interfaces import Camera, Clock, Policy, PoseSource, Telemetry, Vehi
 from flight.pacing import WallClock
 from flight.policies import DirectPolicy
 from flight.types import Frame, FullStateSetpoint, Observation, Pose, VehicleState
+from sim.backends import LockstepClock
 from sim.profile import load_sim_profile
 from sim.scene import load_scene
 from sim.world import SimWorld
@@ -135,3 +137,10 @@ def test_policy_proposes_a_finite_waypoint(policy: Policy, world: SimWorld) -> N
     waypoint = policy.propose(observation)
     assert np.all(np.isfinite(waypoint.as_array()))
     assert waypoint.position_m[0] > 0.0  # toward the goal
+
+
+def test_a_real_time_lockstep_clock_keeps_pace_with_the_host(world: SimWorld) -> None:
+    clock = LockstepClock(world.physics, real_time=True)
+    wall_start_s = time.monotonic()
+    clock.sleep_until_s(clock.now_s() + 0.25)
+    assert time.monotonic() - wall_start_s >= 0.24
