@@ -31,3 +31,13 @@ navigation:
     max_range_m: 1.5
     camera_pitch_deg: 0.0
     turn_threshold_deg: 90.0
+expert:                  # the privileged expert (planning/expert.py); REFERENCE section 1
+  obstacle_weight: 1.0   # l1
+  progress_weight: 1.0   # l2
+  heading_weight: 0.2    # l3
+  cutoff_m: 0.4          # d_cutoff
+  min_clearance_m: 0.05
+  lookahead_m: [0.5, 0.9, 1.3]
+  samples_per_anchor: 48
+  sample_spread_m: 0.25
+  trajectory_samples: 16

@@ -76,13 +76,17 @@ def wrap_angle(angle_rad: FloatArray | float) -> FloatArray | float:
     return (np.asarray(angle_rad) + np.pi) % (2 * np.pi) - np.pi
 
 
-def world_to_heading(vector_world: FloatArray, yaw_rad: float) -> FloatArray:
-    """Rotate a world-frame vector into the heading frame of yaw ``yaw_rad``."""
+def world_to_heading_matrix(yaw_rad: float) -> FloatArray:
+    """Rotation (3x3) taking world-frame vectors into the heading frame of yaw ``yaw_rad``."""
     c, s = np.cos(yaw_rad), np.sin(yaw_rad)
-    x, y, z = vector_world
-    return np.array([c * x + s * y, -s * x + c * y, z])
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def world_to_heading(vector_world: FloatArray, yaw_rad: float) -> FloatArray:
+    """Rotate world-frame vectors (..., 3) into the heading frame of yaw ``yaw_rad``."""
+    return np.asarray(vector_world) @ world_to_heading_matrix(yaw_rad).T
 
 
 def heading_to_world(vector_heading: FloatArray, yaw_rad: float) -> FloatArray:
-    """Rotate a heading-frame vector of yaw ``yaw_rad`` into the world frame."""
-    return world_to_heading(vector_heading, -yaw_rad)
+    """Rotate heading-frame vectors (..., 3) of yaw ``yaw_rad`` into the world frame."""
+    return np.asarray(vector_heading) @ world_to_heading_matrix(yaw_rad)

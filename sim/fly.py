@@ -11,42 +11,49 @@ from pathlib import Path
 import numpy as np
 
 from flight.config import ConfigError
-from flight.policies import POLICY_NAMES, make_policy
 from sim.episode import run_episode
-from sim.profile import DEFAULT_PROFILE, load_sim_profile
-from sim.scene import load_scene
+from sim.episodes import draw_episodes
+from sim.policies import SIM_POLICY_NAMES, make_sim_policy
+from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
+from sim.scene import Scene, load_scene
 from sim.world import StartBlockedError
+
+DEFAULT_START_M = (0.0, 0.0, 1.0)
+DEFAULT_GOAL_M = (2.0, 1.0, 1.0)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Command-line arguments of ``sim.fly``."""
     parser = argparse.ArgumentParser(prog="python -m sim.fly", description=__doc__)
+    xyz = ("X", "Y", "Z")
     parser.add_argument(
         "--start",
         nargs=3,
         type=float,
-        default=[0.0, 0.0, 1.0],
-        metavar=("X", "Y", "Z"),
-        help="start position in m (hovering)",
+        metavar=xyz,
+        help="start position in m (hovering); with --goal",
     )
     parser.add_argument(
         "--goal",
         nargs=3,
         type=float,
-        default=[2.0, 1.0, 1.0],
-        metavar=("X", "Y", "Z"),
-        help="goal position in m",
+        metavar=xyz,
+        help="goal position in m; without --start and --goal an episode is "
+        "drawn from the scene with --seed (empty scene: 0 0 1 to 2 1 1)",
     )
     parser.add_argument(
-        "--yaw", type=float, default=0.0, metavar="DEG", help="start heading in degrees"
+        "--yaw",
+        type=float,
+        metavar="DEG",
+        help="start heading in degrees (default 0, or the drawn episode's)",
     )
     parser.add_argument("--scene", default="empty", help="scene name or YAML path")
-    parser.add_argument("--policy", default="direct", choices=POLICY_NAMES)
+    parser.add_argument("--policy", default="direct", choices=SIM_POLICY_NAMES)
     parser.add_argument(
         "--seed",
         type=int,
         default=0,
-        help="seed of the episode (recorded; the sim has no random choices yet)",
+        help="seed of the drawn episode and of the policy's random choices",
     )
     parser.add_argument(
         "--config", type=Path, default=DEFAULT_PROFILE, help="simulation profile YAML"
@@ -59,8 +66,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Run the flight; exit 0 on success, 1 on failure, 2 on bad input."""
     args = parse_args(argv)
+    if (args.start is None) != (args.goal is None):
+        print("error: give both --start and --goal, or neither", file=sys.stderr)
+        return 2
     for flag in ("start", "goal"):
-        if not np.all(np.isfinite(getattr(args, flag))):
+        value = getattr(args, flag)
+        if value is not None and not np.all(np.isfinite(value)):
             print(f"error: --{flag} must be three finite numbers", file=sys.stderr)
             return 2
     if args.gui and not os.environ.get("DISPLAY"):
@@ -69,14 +80,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         profile = load_sim_profile(args.config)
         scene = load_scene(args.scene)
-        policy = make_policy(args.policy, profile.direct_max_step_m)
-        outcome, _ = run_episode(
-            profile, scene, args.start, args.goal, policy, np.radians(args.yaw), gui=args.gui
-        )
-    except (ConfigError, StartBlockedError) as error:
+        start, goal, yaw_rad = _start_and_goal(args, profile, scene)
+        policy = make_sim_policy(args.policy, profile, scene, args.seed)
+        outcome, _ = run_episode(profile, scene, start, goal, policy, yaw_rad, gui=args.gui)
+    except (ConfigError, StartBlockedError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    record = {**outcome.to_dict(), "seed": args.seed}
+    record = {**outcome.to_dict(), "seed": args.seed, "start": start, "goal": goal}
     print(
         f"{'SUCCESS' if outcome.success else 'FAILURE'}: {outcome.outcome} in "
         f"{outcome.time_s:.2f} s simulated ({outcome.wall_time_s:.2f} s wall), "
@@ -89,6 +99,21 @@ def main(argv: list[str] | None = None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(record, indent=2) + "\n")
     return 0 if outcome.success else 1
+
+
+def _start_and_goal(
+    args: argparse.Namespace, profile: SimProfile, scene: Scene
+) -> tuple[list[float], list[float], float]:
+    """The flight's start, goal and start yaw: given, drawn from the scene, or the default."""
+    yaw_rad = float(np.radians(args.yaw or 0.0))
+    if args.start is not None:
+        return list(args.start), list(args.goal), yaw_rad
+    if not scene.obstacles():
+        return list(DEFAULT_START_M), list(DEFAULT_GOAL_M), yaw_rad
+    (episode,) = draw_episodes(profile, [args.scene], 1, args.seed)
+    print(f"episode: {episode.category} from {episode.start_m} to {episode.goal_m}")
+    yaw_rad = episode.start_yaw_rad if args.yaw is None else yaw_rad
+    return list(episode.start_m), list(episode.goal_m), yaw_rad
 
 
 if __name__ == "__main__":

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from flight.camera_config import CameraConfig
 from flight.config import load_config
 from flight.loop import NavigationConfig
+from planning.expert import ExpertConfig
 
 DEFAULT_PROFILE = Path(__file__).resolve().parent.parent / "configs" / "sim.yaml"
 
@@ -22,6 +23,7 @@ class SimProfile:
         camera: the onboard camera.
         navigation: the navigation loop; its view cone must fit inside the camera's view.
         direct_max_step_m: how far ahead the ``direct`` policy places its waypoint.
+        expert: the privileged expert's settings.
     """
 
     vehicle: str
@@ -29,6 +31,7 @@ class SimProfile:
     navigation: NavigationConfig
     physics_hz: float = 500.0
     direct_max_step_m: float = 1.0
+    expert: ExpertConfig = field(default_factory=ExpertConfig)
 
     def __post_init__(self) -> None:
         cone = self.navigation.view_cone

@@ -1,37 +1,56 @@
 """Scene files: what stands in the simulated world, and building it in PyBullet.
 
-A scene file is YAML (see ``configs/scenes/``)::
+A scene file is YAML, ``version: 1``, validated strictly; the format is documented in
+``configs/scenes/README.md``. In short: a ``floor``, an optional ``ceiling`` slab,
+``walls`` as segments with ``doorways``, ``boxes``, ``tables``, ``shelves``, ``pillars``,
+thin ``poles`` with arms, ``assets`` (URDF or OBJ files placed by pose) and ``rooms``
+(named free-space regions, metadata for episode sampling). Every element has a colour
+and optionally a texture (an image path or ``procedural:<kind>:<seed>``).
 
-    version: 1
-    name: room
-    floor_color_rgba: [0.55, 0.5, 0.45, 1.0]   # optional
-    room:                                      # optional: four walls around a floor area
-      min_xy_m: [-1.5, -2.5]
-      max_xy_m: [4.5, 3.5]
-      height_m: 2.7
-      wall_thickness_m: 0.1                    # optional
-      wall_color_rgba: [0.9, 0.9, 0.85, 1.0]   # optional
-    boxes:                                     # optional: axis-aligned boxes
-      - center_m: [1.2, 0.0, 0.5]
-        size_m: [0.4, 0.6, 1.0]
-        color_rgba: [0.8, 0.35, 0.2, 1.0]      # optional
-
-A name without a path (``room``) means ``configs/scenes/room.yaml``.
+A name without a path (``room``) means ``configs/scenes/room.yaml``. File paths in a
+scene are relative to the scene file, or ``pybullet_data:<path>`` for PyBullet's models.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Literal
 
+import numpy as np
 import pybullet as p
+import pybullet_data
+import yaml
 
-from flight.config import ConfigError, load_config
+from flight.config import SUPPORTED_VERSION, ConfigError, load_config
+from sim.textures import (
+    PROCEDURAL_PREFIX,
+    TEXTURE_REPEAT_M,
+    parse_procedural,
+    procedural_texture_file,
+)
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "configs" / "scenes"
+PYBULLET_DATA_PREFIX = "pybullet_data:"
+SCENE_SETS: dict[str, tuple[str, ...]] = {
+    "train": ("train_0", "train_1", "train_2", "train_3"),
+    "novel": ("novel_0",),
+}
+"""Named scene sets: ``train`` for learning, ``novel`` held out (other layout and looks)."""
 
 Rgba = tuple[float, float, float, float]
+Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
+
+PASSAGE_MARGIN_M = 0.15
+"""How far a doorway's passage (:meth:`PlacedDoorway.contains`) reaches out of the wall."""
+GREY: Rgba = (0.6, 0.6, 0.6, 1.0)
+_ANGLE_TOL_RAD = 1e-9
+_CYLINDER_SEGMENTS = 16
+_ASSET_SUFFIXES = (".urdf", ".obj")
 
 
 def _check_color(color: Rgba) -> None:
@@ -39,70 +58,605 @@ def _check_color(color: Rgba) -> None:
         raise ValueError(f"colour components must lie in [0, 1], got {list(color)}")
 
 
+def _check_texture(texture: str | None) -> None:
+    if texture is None:
+        return
+    if texture.startswith(PROCEDURAL_PREFIX):
+        parse_procedural(texture)
+    elif not texture.strip():
+        raise ValueError("texture must be an image path or 'procedural:<kind>:<seed>'")
+
+
+def _check_positive(**values: float) -> None:
+    for name, value in values.items():
+        if not value > 0.0:
+            raise ValueError(f"{name} must be positive, got {value}")
+
+
+def _check_size(size_m: Vec3) -> None:
+    if min(size_m) <= 0:
+        raise ValueError(f"size_m must be positive, got {list(size_m)}")
+
+
+def _check_look(color: Rgba, texture: str | None) -> None:
+    _check_color(color)
+    _check_texture(texture)
+
+
 @dataclass(frozen=True)
 class Box:
-    """An axis-aligned box obstacle (world frame)."""
+    """A box (world frame), turned by ``yaw_deg`` about its vertical axis.
+
+    Also the primitive that walls, tables, shelves and pole arms are made of.
+    """
 
     center_m: Vec3
     size_m: Vec3
-    color_rgba: Rgba = (0.6, 0.6, 0.6, 1.0)
+    color_rgba: Rgba = GREY
+    yaw_deg: float = 0.0
+    texture: str | None = None
 
     def __post_init__(self) -> None:
-        if min(self.size_m) <= 0:
-            raise ValueError(f"size_m must be positive, got {list(self.size_m)}")
-        _check_color(self.color_rgba)
+        _check_size(self.size_m)
+        _check_look(self.color_rgba, self.texture)
+
+    def primitives(self) -> tuple[Solid, ...]:
+        """Itself."""
+        return (self,)
+
+    def aabb(self) -> tuple[Vec3, Vec3]:
+        """Axis-aligned bounds (min, max)."""
+        c, s = abs(math.cos(math.radians(self.yaw_deg))), abs(math.sin(math.radians(self.yaw_deg)))
+        lx, ly, lz = self.size_m
+        half = ((c * lx + s * ly) / 2, (s * lx + c * ly) / 2, lz / 2)
+        low = tuple(v - h for v, h in zip(self.center_m, half, strict=True))
+        high = tuple(v + h for v, h in zip(self.center_m, half, strict=True))
+        return (low[0], low[1], low[2]), (high[0], high[1], high[2])
 
 
 @dataclass(frozen=True)
-class Room:
-    """Four walls standing on the floor around ``min_xy_m``..``max_xy_m`` (inner faces)."""
+class Cylinder:
+    """A vertical cylinder (world frame): the primitive of pillars and poles."""
 
-    min_xy_m: tuple[float, float]
-    max_xy_m: tuple[float, float]
+    center_m: Vec3
+    radius_m: float
     height_m: float
-    wall_thickness_m: float = 0.1
-    wall_color_rgba: Rgba = (0.9, 0.9, 0.85, 1.0)
+    color_rgba: Rgba = GREY
+    texture: str | None = None
 
     def __post_init__(self) -> None:
-        if not all(lo < hi for lo, hi in zip(self.min_xy_m, self.max_xy_m, strict=False)):
-            raise ValueError("min_xy_m must be below max_xy_m on both axes")
-        if self.height_m <= 0 or self.wall_thickness_m <= 0:
-            raise ValueError("height_m and wall_thickness_m must be positive")
-        _check_color(self.wall_color_rgba)
+        _check_positive(radius_m=self.radius_m, height_m=self.height_m)
+        _check_look(self.color_rgba, self.texture)
 
-    def walls(self) -> tuple[Box, ...]:
-        """The four walls as boxes."""
-        (x0, y0), (x1, y1) = self.min_xy_m, self.max_xy_m
-        t, h = self.wall_thickness_m, self.height_m
-        cx, cy, cz = (x0 + x1) / 2, (y0 + y1) / 2, h / 2
-        color = self.wall_color_rgba
+    def aabb(self) -> tuple[Vec3, Vec3]:
+        """Axis-aligned bounds (min, max)."""
+        (x, y, z), r, h = self.center_m, self.radius_m, self.height_m / 2
+        return (x - r, y - r, z - h), (x + r, y + r, z + h)
+
+
+Solid = Box | Cylinder
+"""A primitive solid: what :meth:`Scene.obstacles` lists."""
+
+
+def _part(
+    center_xy: Vec2,
+    z_range_m: tuple[float, float],
+    size_xy: Vec2,
+    yaw_rad: float,
+    color: Rgba,
+    texture: str | None,
+) -> Box:
+    """A box part; a yaw that is a multiple of 90 degrees gives an axis-aligned box."""
+    quarter_turns = yaw_rad / (math.pi / 2)
+    yaw_deg = math.degrees(yaw_rad)
+    length, width = size_xy
+    if abs(quarter_turns - round(quarter_turns)) < _ANGLE_TOL_RAD:
+        yaw_deg = 0.0
+        if round(quarter_turns) % 2:
+            length, width = width, length
+    z0, z1 = z_range_m
+    return Box(
+        (center_xy[0], center_xy[1], (z0 + z1) / 2),
+        (length, width, z1 - z0),
+        color,
+        yaw_deg,
+        texture,
+    )
+
+
+def _offset(origin_xy: Vec2, local_xy: Vec2, yaw_rad: float) -> Vec2:
+    """``origin_xy`` plus ``local_xy`` turned by ``yaw_rad``."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    x, y = local_xy
+    return (origin_xy[0] + c * x - s * y, origin_xy[1] + s * x + c * y)
+
+
+@dataclass(frozen=True)
+class Floor:
+    """The ground plane's look (the plane itself is built with the physics world)."""
+
+    color_rgba: Rgba = (0.55, 0.5, 0.45, 1.0)
+    texture: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_look(self.color_rgba, self.texture)
+
+
+@dataclass(frozen=True)
+class Ceiling:
+    """A slab whose underside is at ``height_m``, over the interior and the walls' tops."""
+
+    height_m: float
+    thickness_m: float = 0.1
+    color_rgba: Rgba = (0.95, 0.95, 0.95, 1.0)
+    texture: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_positive(height_m=self.height_m, thickness_m=self.thickness_m)
+        _check_look(self.color_rgba, self.texture)
+
+
+@dataclass(frozen=True)
+class Doorway:
+    """A gap in a wall: centre ``offset_m`` along the wall from its start, on the floor."""
+
+    offset_m: float
+    width_m: float = 1.0
+    height_m: float = 2.1
+
+    def __post_init__(self) -> None:
+        _check_positive(width_m=self.width_m, height_m=self.height_m)
+
+
+@dataclass(frozen=True)
+class PlacedDoorway:
+    """A doorway in the world frame.
+
+    Attributes:
+        center_xy_m: the middle of the gap, on the wall's centreline.
+        width_m: clear width.
+        height_m: clear height above the floor.
+        wall_yaw_rad: direction of the wall (start to end); one crosses along
+            :attr:`normal_xy`, perpendicular to it.
+        wall_thickness_m: depth of the passage.
+    """
+
+    center_xy_m: Vec2
+    width_m: float
+    height_m: float
+    wall_yaw_rad: float
+    wall_thickness_m: float
+
+    @property
+    def normal_xy(self) -> Vec2:
+        """Unit vector across the wall (to the left of its direction)."""
+        return (-math.sin(self.wall_yaw_rad), math.cos(self.wall_yaw_rad))
+
+    def contains(self, point_m: Sequence[float] | np.ndarray) -> bool:
+        """Whether a point (x, y, z) lies in the passage: the gap, reaching
+        :data:`PASSAGE_MARGIN_M` out of both faces of the wall, floor to door height."""
+        dx, dy = float(point_m[0]) - self.center_xy_m[0], float(point_m[1]) - self.center_xy_m[1]
+        nx, ny = self.normal_xy
+        along, across = abs(dx * ny - dy * nx), abs(dx * nx + dy * ny)
         return (
-            Box((cx, y0 - t / 2, cz), (x1 - x0 + 2 * t, t, h), color),
-            Box((cx, y1 + t / 2, cz), (x1 - x0 + 2 * t, t, h), color),
-            Box((x0 - t / 2, cy, cz), (t, y1 - y0, h), color),
-            Box((x1 + t / 2, cy, cz), (t, y1 - y0, h), color),
+            along <= self.width_m / 2
+            and across <= self.wall_thickness_m / 2 + PASSAGE_MARGIN_M
+            and 0.0 <= float(point_m[2]) <= self.height_m
         )
 
 
 @dataclass(frozen=True)
-class Scene:
-    """Everything that stands in a simulated world."""
+class Wall:
+    """A wall on the floor along the segment ``start_xy_m`` -> ``end_xy_m`` (its centreline).
+
+    Each end reaches ``thickness_m / 2`` past its point so that walls meeting at a
+    corner close it. A doorway is a gap in the wall with a lintel above it.
+    """
+
+    start_xy_m: Vec2
+    end_xy_m: Vec2
+    height_m: float
+    thickness_m: float = 0.1
+    color_rgba: Rgba = (0.9, 0.9, 0.85, 1.0)
+    texture: str | None = None
+    doorways: tuple[Doorway, ...] = ()
+
+    def __post_init__(self) -> None:
+        _check_positive(
+            length_m=self.length_m, height_m=self.height_m, thickness_m=self.thickness_m
+        )
+        _check_look(self.color_rgba, self.texture)
+        end_m = 0.0
+        for index, door in enumerate(sorted(self.doorways, key=lambda d: d.offset_m)):
+            if door.offset_m - door.width_m / 2 < end_m:
+                raise ValueError(f"doorway {index} overlaps the wall's start or another doorway")
+            if door.height_m > self.height_m:
+                raise ValueError(f"doorway {index} is higher than the wall ({self.height_m} m)")
+            end_m = door.offset_m + door.width_m / 2
+        if end_m > self.length_m:
+            raise ValueError(f"a doorway reaches past the wall's end ({self.length_m:.3f} m)")
+
+    @property
+    def length_m(self) -> float:
+        """Length of the centreline."""
+        return math.dist(self.start_xy_m, self.end_xy_m)
+
+    @property
+    def yaw_rad(self) -> float:
+        """Direction from start to end."""
+        (x0, y0), (x1, y1) = self.start_xy_m, self.end_xy_m
+        return math.atan2(y1 - y0, x1 - x0)
+
+    def primitives(self) -> tuple[Solid, ...]:
+        """The boxes around the doorways: full-height pieces and lintels."""
+        t, h, yaw = self.thickness_m, self.height_m, self.yaw_rad
+        parts: list[Solid] = []
+
+        def add(s0: float, s1: float, z0: float, z1: float) -> None:
+            if s1 - s0 > 1e-9 and z1 - z0 > 1e-9:
+                centre = _offset(self.start_xy_m, ((s0 + s1) / 2, 0.0), yaw)
+                look = (self.color_rgba, self.texture)
+                parts.append(_part(centre, (z0, z1), (s1 - s0, t), yaw, *look))
+
+        cursor_m = -t / 2
+        for door in sorted(self.doorways, key=lambda d: d.offset_m):
+            left_m, right_m = door.offset_m - door.width_m / 2, door.offset_m + door.width_m / 2
+            add(cursor_m, left_m, 0.0, h)
+            add(left_m, right_m, door.height_m, h)
+            cursor_m = right_m
+        add(cursor_m, self.length_m + t / 2, 0.0, h)
+        return tuple(parts)
+
+    def placed_doorways(self) -> tuple[PlacedDoorway, ...]:
+        """The doorways in the world frame."""
+        return tuple(
+            PlacedDoorway(
+                _offset(self.start_xy_m, (door.offset_m, 0.0), self.yaw_rad),
+                door.width_m,
+                door.height_m,
+                self.yaw_rad,
+                self.thickness_m,
+            )
+            for door in self.doorways
+        )
+
+
+@dataclass(frozen=True)
+class Table:
+    """A top slab on four legs: ``size_m`` is length (along yaw), width and top height."""
+
+    center_xy_m: Vec2
+    size_m: Vec3
+    top_thickness_m: float = 0.04
+    leg_width_m: float = 0.05
+    yaw_deg: float = 0.0
+    color_rgba: Rgba = (0.55, 0.4, 0.25, 1.0)
+    texture: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_size(self.size_m)
+        _check_positive(top_thickness_m=self.top_thickness_m, leg_width_m=self.leg_width_m)
+        length, width, height = self.size_m
+        if 2 * self.leg_width_m > min(length, width) or self.top_thickness_m >= height:
+            raise ValueError("legs must fit under the top and the top must be below height")
+        _check_look(self.color_rgba, self.texture)
+
+    def primitives(self) -> tuple[Solid, ...]:
+        """The top first, then the legs."""
+        length, width, height = self.size_m
+        yaw, leg = math.radians(self.yaw_deg), self.leg_width_m
+        under_m = height - self.top_thickness_m
+        look = (self.color_rgba, self.texture)
+        parts: list[Solid] = [
+            _part(self.center_xy_m, (under_m, height), (length, width), yaw, *look)
+        ]
+        for sx in (-1, 1):
+            for sy in (-1, 1):
+                local = (sx * (length - leg) / 2, sy * (width - leg) / 2)
+                centre = _offset(self.center_xy_m, local, yaw)
+                parts.append(_part(centre, (0.0, under_m), (leg, leg), yaw, *look))
+        return tuple(parts)
+
+
+@dataclass(frozen=True)
+class Shelf:
+    """An overhang to fly under: a slab whose top is at ``size_m[2]``, on supports.
+
+    ``supports: panels`` stands it on two end panels across its width (at both ends
+    of its length), ``posts`` on four corner posts.
+    """
+
+    center_xy_m: Vec2
+    size_m: Vec3
+    slab_thickness_m: float = 0.04
+    supports: Literal["panels", "posts"] = "panels"
+    support_width_m: float = 0.04
+    yaw_deg: float = 0.0
+    color_rgba: Rgba = (0.75, 0.72, 0.68, 1.0)
+    texture: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_size(self.size_m)
+        _check_positive(
+            slab_thickness_m=self.slab_thickness_m, support_width_m=self.support_width_m
+        )
+        length, width, height = self.size_m
+        if 2 * self.support_width_m > min(length, width) or self.slab_thickness_m >= height:
+            raise ValueError("supports must fit under the slab and the slab must be below height")
+        _check_look(self.color_rgba, self.texture)
+
+    @property
+    def clearance_m(self) -> float:
+        """Free height under the slab."""
+        return self.size_m[2] - self.slab_thickness_m
+
+    def primitives(self) -> tuple[Solid, ...]:
+        """The slab first, then the supports."""
+        length, width, height = self.size_m
+        yaw, support = math.radians(self.yaw_deg), self.support_width_m
+        look = (self.color_rgba, self.texture)
+        under = (0.0, self.clearance_m)
+        parts: list[Solid] = [
+            _part(self.center_xy_m, (self.clearance_m, height), (length, width), yaw, *look)
+        ]
+        for sx in (-1, 1):
+            if self.supports == "panels":
+                centre = _offset(self.center_xy_m, (sx * (length - support) / 2, 0.0), yaw)
+                parts.append(_part(centre, under, (support, width), yaw, *look))
+                continue
+            for sy in (-1, 1):
+                local = (sx * (length - support) / 2, sy * (width - support) / 2)
+                centre = _offset(self.center_xy_m, local, yaw)
+                parts.append(_part(centre, under, (support, support), yaw, *look))
+        return tuple(parts)
+
+
+@dataclass(frozen=True)
+class Pillar:
+    """A round pillar standing on the floor."""
+
+    center_xy_m: Vec2
+    radius_m: float
+    height_m: float
+    color_rgba: Rgba = (0.8, 0.8, 0.78, 1.0)
+    texture: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_positive(radius_m=self.radius_m, height_m=self.height_m)
+        _check_look(self.color_rgba, self.texture)
+
+    def primitives(self) -> tuple[Solid, ...]:
+        """The cylinder."""
+        x, y = self.center_xy_m
+        return (
+            Cylinder(
+                (x, y, self.height_m / 2),
+                self.radius_m,
+                self.height_m,
+                self.color_rgba,
+                self.texture,
+            ),
+        )
+
+
+@dataclass(frozen=True)
+class Pole:
+    """A thin obstacle like a coat rack: a vertical pole with horizontal arms.
+
+    ``arm_count`` arms of ``arm_length_m`` (square section as thick as the pole) leave
+    the pole at ``arm_height_m`` (default 0.15 m below its top), spread evenly in yaw
+    from ``yaw_deg``.
+    """
+
+    base_xy_m: Vec2
+    height_m: float
+    radius_m: float = 0.015
+    arm_count: int = 0
+    arm_length_m: float = 0.25
+    arm_height_m: float | None = None
+    yaw_deg: float = 0.0
+    color_rgba: Rgba = (0.2, 0.2, 0.2, 1.0)
+    texture: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_positive(
+            height_m=self.height_m, radius_m=self.radius_m, arm_length_m=self.arm_length_m
+        )
+        if self.arm_count < 0:
+            raise ValueError(f"arm_count must not be negative, got {self.arm_count}")
+        if not self.radius_m < self._arm_height_m <= self.height_m - self.radius_m:
+            raise ValueError(f"arm_height_m must lie on the pole (0..{self.height_m} m)")
+        _check_look(self.color_rgba, self.texture)
+
+    @property
+    def _arm_height_m(self) -> float:
+        return self.height_m - 0.15 if self.arm_height_m is None else self.arm_height_m
+
+    def primitives(self) -> tuple[Solid, ...]:
+        """The pole, then its arms."""
+        x, y = self.base_xy_m
+        r, z = self.radius_m, self._arm_height_m
+        parts: list[Solid] = [
+            Cylinder((x, y, self.height_m / 2), r, self.height_m, self.color_rgba, self.texture)
+        ]
+        for k in range(self.arm_count):
+            yaw = math.radians(self.yaw_deg) + 2 * math.pi * k / self.arm_count
+            centre = _offset(self.base_xy_m, (self.arm_length_m / 2, 0.0), yaw)
+            look = (self.color_rgba, self.texture)
+            parts.append(_part(centre, (z - r, z + r), (self.arm_length_m, 2 * r), yaw, *look))
+        return tuple(parts)
+
+
+@dataclass(frozen=True)
+class Asset:
+    """A URDF or OBJ model placed by pose (fixed in the world).
+
+    ``path`` is relative to the scene file, absolute, or ``pybullet_data:<path>``.
+    ``color_rgba`` (optional) repaints every link; without it the model keeps its own.
+    """
+
+    path: str
+    position_m: Vec3
+    yaw_deg: float = 0.0
+    scale: float = 1.0
+    color_rgba: Rgba | None = None
+    texture: str | None = None
+
+    def __post_init__(self) -> None:
+        if Path(self.path).suffix.lower() not in _ASSET_SUFFIXES:
+            raise ValueError(f"path must be a .urdf or .obj file, got {self.path!r}")
+        _check_positive(scale=self.scale)
+        if self.color_rgba is not None:
+            _check_color(self.color_rgba)
+        _check_texture(self.texture)
+
+
+@dataclass(frozen=True)
+class Room:
+    """A named axis-aligned free-space region (metadata: builds nothing)."""
 
     name: str
-    floor_color_rgba: Rgba = (0.55, 0.5, 0.45, 1.0)
-    room: Room | None = None
+    min_xy_m: Vec2
+    max_xy_m: Vec2
+    kind: Literal["room", "corridor"] = "room"
+
+    def __post_init__(self) -> None:
+        if not all(lo < hi for lo, hi in zip(self.min_xy_m, self.max_xy_m, strict=True)):
+            raise ValueError(f"room {self.name!r}: min_xy_m must be below max_xy_m on both axes")
+
+    def contains(self, xy_m: Vec2) -> bool:
+        """Whether the point lies in the region (boundary included)."""
+        return all(
+            lo <= v <= hi for lo, v, hi in zip(self.min_xy_m, xy_m, self.max_xy_m, strict=True)
+        )
+
+
+Element = Wall | Box | Table | Shelf | Pillar | Pole
+_ELEMENT_KEYS = ("walls", "boxes", "tables", "shelves", "pillars", "poles")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything that stands in a simulated world, and where one may fly."""
+
+    name: str
+    floor: Floor = Floor()
+    ceiling: Ceiling | None = None
+    walls: tuple[Wall, ...] = ()
     boxes: tuple[Box, ...] = ()
+    tables: tuple[Table, ...] = ()
+    shelves: tuple[Shelf, ...] = ()
+    pillars: tuple[Pillar, ...] = ()
+    poles: tuple[Pole, ...] = ()
+    assets: tuple[Asset, ...] = ()
+    rooms: tuple[Room, ...] = ()
 
-    def obstacles(self) -> tuple[Box, ...]:
-        """Walls and boxes: everything except the floor."""
-        return (self.room.walls() if self.room else ()) + self.boxes
+    def __post_init__(self) -> None:
+        names = [room.name for room in self.rooms]
+        if len(set(names)) != len(names):
+            raise ValueError(f"rooms: names must be unique, got {names}")
+        if self.ceiling is not None and not (self.rooms or self.walls):
+            raise ValueError("ceiling: needs walls or rooms to span")
+
+    def elements(self) -> Iterator[tuple[str, Element]]:
+        """Every solid element with its key in the file (``tables[2]``); not the ceiling."""
+        for key in _ELEMENT_KEYS:
+            for index, element in enumerate(getattr(self, key)):
+                yield f"{key}[{index}]", element
+
+    def ceiling_slab(self) -> Box | None:
+        """The ceiling as a box over the interior and the walls' tops, if there is one."""
+        if self.ceiling is None:
+            return None
+        (x0, y0, _), (x1, y1, _) = self.interior_bounds()
+        rim_m = max((wall.thickness_m for wall in self.walls), default=0.0)
+        c = self.ceiling
+        return Box(
+            ((x0 + x1) / 2, (y0 + y1) / 2, c.height_m + c.thickness_m / 2),
+            (x1 - x0 + 2 * rim_m, y1 - y0 + 2 * rim_m, c.thickness_m),
+            c.color_rgba,
+            texture=c.texture,
+        )
+
+    def obstacles(self) -> tuple[Solid, ...]:
+        """Every primitive solid except the floor: walls, the ceiling slab, furniture.
+
+        Assets are not primitives and are not listed: find them by their body ids.
+        """
+        slab = self.ceiling_slab()
+        parts = tuple(part for _, element in self.elements() for part in element.primitives())
+        return parts + ((slab,) if slab else ())
+
+    def doorways(self) -> tuple[PlacedDoorway, ...]:
+        """Every doorway of every wall, in the world frame."""
+        return tuple(door for wall in self.walls for door in wall.placed_doorways())
+
+    def room_of(self, point_m: Sequence[float] | np.ndarray) -> str | None:
+        """The name of the first room whose region holds the point (x, y[, z]), if any."""
+        xy = (float(point_m[0]), float(point_m[1]))
+        return next((room.name for room in self.rooms if room.contains(xy)), None)
+
+    def interior_bounds(self) -> tuple[Vec3, Vec3]:
+        """The flyable box: inside the outer walls, from the floor to the ceiling.
+
+        In xy, the bounding box of the rooms, or without rooms that of the walls'
+        inner faces; the top is the ceiling's underside, or without a ceiling the
+        highest wall's top.
+
+        Raises:
+            ValueError: the scene has neither rooms nor walls (it is unbounded).
+        """
+        if self.rooms:
+            x0 = min(room.min_xy_m[0] for room in self.rooms)
+            y0 = min(room.min_xy_m[1] for room in self.rooms)
+            x1 = max(room.max_xy_m[0] for room in self.rooms)
+            y1 = max(room.max_xy_m[1] for room in self.rooms)
+        elif self.walls:
+            xs = [x for wall in self.walls for x in (wall.start_xy_m[0], wall.end_xy_m[0])]
+            ys = [y for wall in self.walls for y in (wall.start_xy_m[1], wall.end_xy_m[1])]
+            inset_m = max(wall.thickness_m for wall in self.walls) / 2
+            x0, y0, x1, y1 = (
+                min(xs) + inset_m,
+                min(ys) + inset_m,
+                max(xs) - inset_m,
+                max(ys) - inset_m,
+            )
+        else:
+            raise ValueError(f"scene {self.name!r} has neither rooms nor walls: it is unbounded")
+        if self.ceiling is not None:
+            top_m = self.ceiling.height_m
+        else:
+            top_m = max((wall.height_m for wall in self.walls), default=0.0)
+            if top_m <= 0.0:
+                raise ValueError(f"scene {self.name!r} has neither a ceiling nor walls")
+        return (x0, y0, 0.0), (x1, y1, top_m)
 
 
-def load_scene(name_or_path: str) -> Scene:
-    """Load a scene by name (``configs/scenes/NAME.yaml``) or by path.
+def scene_set(name: str) -> list[str]:
+    """The scene names of a named set (``train``, ``novel``).
 
     Raises:
-        ConfigError: no such scene, or the file is invalid.
+        ConfigError: unknown set.
+    """
+    if name not in SCENE_SETS:
+        raise ConfigError(f"unknown scene set {name!r}; known: {', '.join(SCENE_SETS)}")
+    return list(SCENE_SETS[name])
+
+
+def scene_names(token: str) -> list[str]:
+    """A set name's scenes (``novel`` -> ``['novel_0']``); any other token (a scene name or a
+    YAML path) stands for itself."""
+    return scene_set(token) if token in SCENE_SETS else [token]
+
+
+def load_scene(name_or_path: str | Path) -> Scene:
+    """Load a scene by name (``configs/scenes/NAME.yaml``) or by path.
+
+    Relative file paths in it (textures, assets) become absolute; every referenced
+    file must exist.
+
+    Raises:
+        ConfigError: no such scene, the file is invalid or a file it names is missing.
     """
     path = Path(name_or_path)
     if path.suffix not in (".yaml", ".yml"):
@@ -110,30 +664,297 @@ def load_scene(name_or_path: str) -> Scene:
         if not path.exists():
             known = sorted(f.stem for f in SCENES_DIR.glob("*.yaml"))
             raise ConfigError(f"unknown scene {name_or_path!r}; known: {', '.join(known)}")
-    return load_config(path, Scene)
+    return _resolve_files(load_config(path, Scene), path)
+
+
+def resolve_file(spec: str, base_dir: Path | None = None) -> Path:
+    """The file a scene names: ``pybullet_data:<path>``, absolute, or relative to ``base_dir``."""
+    if spec.startswith(PYBULLET_DATA_PREFIX):
+        return Path(pybullet_data.getDataPath()) / spec[len(PYBULLET_DATA_PREFIX) :]
+    path = Path(spec).expanduser()
+    return path if path.is_absolute() or base_dir is None else base_dir / path
+
+
+def _resolve_files(scene: Scene, source: Path) -> Scene:
+    """``scene`` with relative paths made absolute; raises ConfigError for missing files."""
+    base_dir = source.resolve().parent
+
+    def checked(spec: str, key: str) -> str:
+        path = resolve_file(spec, base_dir)
+        if not path.is_file():
+            raise ConfigError(f"{source}: key '{key}': file not found: {path}")
+        return spec if spec.startswith(PYBULLET_DATA_PREFIX) else str(path)
+
+    def fix(item: Any, key: str) -> Any:
+        changes = {}
+        if isinstance(item, Asset):
+            changes["path"] = checked(item.path, f"{key}.path")
+        texture = getattr(item, "texture", None)
+        if texture is not None and not texture.startswith(PROCEDURAL_PREFIX):
+            changes["texture"] = checked(texture, f"{key}.texture")
+        return dataclasses.replace(item, **changes) if changes else item
+
+    changes: dict[str, Any] = {"floor": fix(scene.floor, "floor")}
+    if scene.ceiling is not None:
+        changes["ceiling"] = fix(scene.ceiling, "ceiling")
+    for key in (*_ELEMENT_KEYS, "assets"):
+        items = getattr(scene, key)
+        changes[key] = tuple(fix(item, f"{key}[{i}]") for i, item in enumerate(items))
+    return dataclasses.replace(scene, **changes)
+
+
+def scene_to_yaml(scene: Scene, comment: str = "") -> str:
+    """The scene file text of ``scene``: fields at their defaults are left out.
+
+    Args:
+        scene: the scene.
+        comment: lines put at the top as YAML comments.
+    """
+    header = "".join(f"# {line}\n" if line else "#\n" for line in comment.splitlines())
+    body = yaml.safe_dump(
+        {"version": SUPPORTED_VERSION, **_plain(scene)},
+        sort_keys=False,
+        default_flow_style=None,
+        width=100,
+    )
+    return header + body
+
+
+def _plain(value: Any) -> Any:
+    """Dataclasses as dicts without their default fields, tuples as lists."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        plain = {}
+        for field in dataclasses.fields(value):
+            item = getattr(value, field.name)
+            if field.default is dataclasses.MISSING or item != field.default:
+                plain[field.name] = _plain(item)
+        return plain
+    if isinstance(value, tuple):
+        return [_plain(item) for item in value]
+    return value
 
 
 def build_scene(client: int, scene: Scene, floor_id: int) -> list[int]:
-    """Add the scene's obstacles to a PyBullet client and colour its floor.
+    """Add the scene to a PyBullet client and give its floor the scene's look.
+
+    Each wall, the ceiling, each piece of furniture and each asset is one static body
+    (a multi-part element's parts are its links).
 
     Returns:
-        The body ids of the obstacles (walls and boxes).
+        The body ids of everything built, all of which collide: walls, boxes, tables,
+        shelves, pillars, poles in file order, then the ceiling, then the assets (the
+        floor is not included).
+
+    Raises:
+        FileNotFoundError: an asset or texture file is missing.
     """
-    p.changeVisualShape(floor_id, -1, rgbaColor=scene.floor_color_rgba, physicsClientId=client)
-    body_ids = []
-    for box in scene.obstacles():
-        half = [s / 2 for s in box.size_m]
-        collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
-        visual = p.createVisualShape(
-            p.GEOM_BOX, halfExtents=half, rgbaColor=box.color_rgba, physicsClientId=client
-        )
-        body_ids.append(
-            p.createMultiBody(
-                baseMass=0.0,
-                baseCollisionShapeIndex=collision,
-                baseVisualShapeIndex=visual,
-                basePosition=box.center_m,
-                physicsClientId=client,
-            )
-        )
+    textures = _TextureCache(client)
+    floor = scene.floor
+    p.changeVisualShape(floor_id, -1, rgbaColor=floor.color_rgba, physicsClientId=client)
+    if floor.texture is not None:
+        texture_id = textures.id(floor.texture)
+        p.changeVisualShape(floor_id, -1, textureUniqueId=texture_id, physicsClientId=client)
+    groups = [element.primitives() for _, element in scene.elements()]
+    slab = scene.ceiling_slab()
+    if slab is not None:
+        groups.append((slab,))
+    body_ids = [_create_body(client, parts, textures) for parts in groups]
+    body_ids += [_load_asset(client, asset, textures) for asset in scene.assets]
     return body_ids
+
+
+class _TextureCache:
+    """PyBullet texture ids by texture spec, loaded once per client."""
+
+    def __init__(self, client: int) -> None:
+        self._client = client
+        self._ids: dict[str, int] = {}
+
+    def id(self, spec: str) -> int:
+        if spec not in self._ids:
+            if spec.startswith(PROCEDURAL_PREFIX):
+                path = procedural_texture_file(spec)
+            else:
+                path = resolve_file(spec)
+                if not path.is_file():
+                    raise FileNotFoundError(f"texture file not found: {path}")
+            self._ids[spec] = p.loadTexture(str(path), physicsClientId=self._client)
+        return self._ids[spec]
+
+
+def _pose(part: Solid) -> tuple[Vec3, tuple[float, float, float, float]]:
+    yaw_deg = part.yaw_deg if isinstance(part, Box) else 0.0
+    return part.center_m, p.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
+
+
+def _shapes(client: int, part: Solid) -> tuple[int, int]:
+    """Collision and visual shape of a primitive (a UV-mapped mesh when textured)."""
+    if isinstance(part, Box):
+        half = [s / 2 for s in part.size_m]
+        collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
+        mesh = _box_mesh(part.size_m) if part.texture else None
+        primitive = {"shapeType": p.GEOM_BOX, "halfExtents": half}
+    else:
+        collision = p.createCollisionShape(
+            p.GEOM_CYLINDER, radius=part.radius_m, height=part.height_m, physicsClientId=client
+        )
+        mesh = _cylinder_mesh(part.radius_m, part.height_m) if part.texture else None
+        primitive = {"shapeType": p.GEOM_CYLINDER, "radius": part.radius_m, "length": part.height_m}
+    if mesh is None:
+        visual = p.createVisualShape(rgbaColor=part.color_rgba, physicsClientId=client, **primitive)
+    else:
+        vertices, normals, uvs, indices = mesh
+        visual = p.createVisualShape(
+            p.GEOM_MESH,
+            vertices=vertices,
+            normals=normals,
+            uvs=uvs,
+            indices=indices,
+            rgbaColor=part.color_rgba,
+            physicsClientId=client,
+        )
+    return collision, visual
+
+
+def _create_body(client: int, parts: tuple[Solid, ...], textures: _TextureCache) -> int:
+    """One static body: the first part is its base, the others fixed links."""
+    shapes = [_shapes(client, part) for part in parts]
+    base_position, base_orientation = _pose(parts[0])
+    to_base = p.invertTransform(base_position, base_orientation)
+    link_poses = [p.multiplyTransforms(*to_base, *_pose(part)) for part in parts[1:]]
+    links = len(link_poses)
+    body_id = p.createMultiBody(
+        baseMass=0.0,
+        baseCollisionShapeIndex=shapes[0][0],
+        baseVisualShapeIndex=shapes[0][1],
+        basePosition=base_position,
+        baseOrientation=base_orientation,
+        linkMasses=[0.0] * links,
+        linkCollisionShapeIndices=[collision for collision, _ in shapes[1:]],
+        linkVisualShapeIndices=[visual for _, visual in shapes[1:]],
+        linkPositions=[position for position, _ in link_poses],
+        linkOrientations=[orientation for _, orientation in link_poses],
+        linkInertialFramePositions=[(0.0, 0.0, 0.0)] * links,
+        linkInertialFrameOrientations=[(0.0, 0.0, 0.0, 1.0)] * links,
+        linkParentIndices=[0] * links,
+        linkJointTypes=[p.JOINT_FIXED] * links,
+        linkJointAxis=[(0.0, 0.0, 1.0)] * links,
+        physicsClientId=client,
+    )
+    for link, part in enumerate(parts, start=-1):
+        if part.texture is not None:
+            p.changeVisualShape(
+                body_id, link, textureUniqueId=textures.id(part.texture), physicsClientId=client
+            )
+    return int(body_id)
+
+
+def _load_asset(client: int, asset: Asset, textures: _TextureCache) -> int:
+    path = resolve_file(asset.path)
+    if not path.is_file():
+        raise FileNotFoundError(f"asset file not found: {path}")
+    orientation = p.getQuaternionFromEuler((0.0, 0.0, math.radians(asset.yaw_deg)))
+    if path.suffix.lower() == ".urdf":
+        body_id = p.loadURDF(
+            str(path),
+            asset.position_m,
+            orientation,
+            useFixedBase=True,
+            globalScaling=asset.scale,
+            physicsClientId=client,
+        )
+    else:
+        scale = [asset.scale] * 3
+        collision = p.createCollisionShape(
+            p.GEOM_MESH,
+            fileName=str(path),
+            meshScale=scale,
+            flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+            physicsClientId=client,
+        )
+        visual = p.createVisualShape(
+            p.GEOM_MESH, fileName=str(path), meshScale=scale, physicsClientId=client
+        )
+        body_id = p.createMultiBody(
+            0.0, collision, visual, asset.position_m, orientation, physicsClientId=client
+        )
+    for link in range(-1, p.getNumJoints(body_id, physicsClientId=client)):
+        if asset.color_rgba is not None:
+            p.changeVisualShape(body_id, link, rgbaColor=asset.color_rgba, physicsClientId=client)
+        if asset.texture is not None:
+            texture_id = textures.id(asset.texture)
+            p.changeVisualShape(body_id, link, textureUniqueId=texture_id, physicsClientId=client)
+    return int(body_id)
+
+
+Mesh = tuple[list[Vec3], list[Vec3], list[Vec2], list[int]]
+"""Vertices, normals, texture coordinates and triangle indices (counter-clockwise outside)."""
+
+
+def _box_mesh(size_m: Vec3) -> Mesh:
+    """A box centred on the origin whose faces repeat the texture every TEXTURE_REPEAT_M."""
+    vertices: list[Vec3] = []
+    normals: list[Vec3] = []
+    uvs: list[Vec2] = []
+    indices: list[int] = []
+    half = [s / 2 for s in size_m]
+    for axis in range(3):
+        u_axis, v_axis = (axis + 1) % 3, (axis + 2) % 3
+        for sign in (1.0, -1.0):
+            corners = [(-1, -1), (1, -1), (1, 1), (-1, 1)]
+            if sign < 0:
+                corners.reverse()
+            start = len(vertices)
+            for cu, cv in corners:
+                point = [0.0, 0.0, 0.0]
+                point[axis] = sign * half[axis]
+                point[u_axis] = cu * half[u_axis]
+                point[v_axis] = cv * half[v_axis]
+                normal = [0.0, 0.0, 0.0]
+                normal[axis] = sign
+                vertices.append((point[0], point[1], point[2]))
+                normals.append((normal[0], normal[1], normal[2]))
+                uvs.append(
+                    (
+                        (cu + 1) * half[u_axis] / TEXTURE_REPEAT_M,
+                        (cv + 1) * half[v_axis] / TEXTURE_REPEAT_M,
+                    )
+                )
+            indices += [start, start + 1, start + 2, start, start + 2, start + 3]
+    return vertices, normals, uvs, indices
+
+
+def _cylinder_mesh(radius_m: float, height_m: float) -> Mesh:
+    """A vertical cylinder centred on the origin, texture repeating every TEXTURE_REPEAT_M."""
+    vertices: list[Vec3] = []
+    normals: list[Vec3] = []
+    uvs: list[Vec2] = []
+    indices: list[int] = []
+    n, half = _CYLINDER_SEGMENTS, height_m / 2
+    angles = [2 * math.pi * k / n for k in range(n + 1)]
+    for angle in angles:
+        c, s = math.cos(angle), math.sin(angle)
+        u = radius_m * angle / TEXTURE_REPEAT_M
+        for z in (-half, half):
+            vertices.append((radius_m * c, radius_m * s, z))
+            normals.append((c, s, 0.0))
+            uvs.append((u, (z + half) / TEXTURE_REPEAT_M))
+    for k in range(n):
+        b0, t0, b1, t1 = 2 * k, 2 * k + 1, 2 * k + 2, 2 * k + 3
+        indices += [b0, b1, t1, b0, t1, t0]
+    for z, sign in ((half, 1.0), (-half, -1.0)):
+        centre = len(vertices)
+        vertices.append((0.0, 0.0, z))
+        normals.append((0.0, 0.0, sign))
+        uvs.append((0.5, 0.5))
+        for angle in angles:
+            c, s = math.cos(angle), math.sin(angle)
+            vertices.append((radius_m * c, radius_m * s, z))
+            normals.append((0.0, 0.0, sign))
+            uvs.append(
+                (0.5 + radius_m * c / TEXTURE_REPEAT_M, 0.5 + radius_m * s / TEXTURE_REPEAT_M)
+            )
+        for k in range(n):
+            a, b = centre + 1 + k, centre + 2 + k
+            indices += [centre, a, b] if sign > 0 else [centre, b, a]
+    return vertices, normals, uvs, indices

@@ -3,6 +3,7 @@
 Benchmarks:
     planner: min-snap closed form (single and batched) against the stacked linear solve.
     sim: physics real-time factor with the controller in the loop, camera frame time.
+    expert: one goal's Fast Marching field in the novel scene, time and candidates per decision.
 """
 
 from __future__ import annotations
@@ -13,9 +14,10 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from tools import bench_planner, bench_sim
+from tools import bench_expert, bench_planner, bench_sim
 
 BENCHMARKS: dict[str, Callable[[], dict[str, float]]] = {
+    "expert": bench_expert.run,
     "planner": bench_planner.run,
     "sim": bench_sim.run,
 }

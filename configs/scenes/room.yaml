@@ -1,10 +1,11 @@
-# A 6 m x 6 m lab room, 2.7 m ceiling height of walls, with a few boxes on the floor.
+# A 6 m x 6 m lab room with 2.7 m walls (no ceiling), a few boxes on the floor.
 version: 1
 name: room
-room:
-  min_xy_m: [-1.5, -2.5]
-  max_xy_m: [4.5, 3.5]
-  height_m: 2.7
+walls:
+  - {start_xy_m: [-1.55, -2.55], end_xy_m: [4.55, -2.55], height_m: 2.7}
+  - {start_xy_m: [4.55, -2.55], end_xy_m: [4.55, 3.55], height_m: 2.7}
+  - {start_xy_m: [4.55, 3.55], end_xy_m: [-1.55, 3.55], height_m: 2.7}
+  - {start_xy_m: [-1.55, 3.55], end_xy_m: [-1.55, -2.55], height_m: 2.7}
 boxes:
   - center_m: [1.2, 0.0, 0.5]
     size_m: [0.4, 0.6, 1.0]
@@ -18,3 +19,5 @@ boxes:
   - center_m: [0.0, -1.8, 0.3]
     size_m: [1.0, 0.4, 0.6]
     color_rgba: [0.7, 0.7, 0.2, 1.0]
+rooms:
+  - {name: lab, min_xy_m: [-1.5, -2.5], max_xy_m: [4.5, 3.5]}

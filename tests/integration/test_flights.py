@@ -132,8 +132,12 @@ def test_sim_fly_writes_the_outcome_json(tmp_path: Path) -> None:
     ("args", "message"),
     [
         (["--scene", "attic"], "unknown scene 'attic'"),
-        (["--start", "1.2", "0", "0.5"], "inside an obstacle"),
-        (["--goal", "nan", "0", "1"], "--goal must be three finite numbers"),
+        (["--start", "1.2", "0", "0.5", "--goal", "2", "1", "1"], "inside an obstacle"),
+        (["--start", "1", "1", "1"], "give both --start and --goal, or neither"),
+        (
+            ["--start", "0", "0", "1", "--goal", "nan", "0", "1"],
+            "--goal must be three finite numbers",
+        ),
         (["--gui"], "--gui needs a display"),
     ],
 )

@@ -1,0 +1,239 @@
+"""The privileged expert: picks the best min-snap waypoint with the whole map in view.
+
+Per decision (REFERENCE section 1): candidate waypoints are sampled around points of
+the A* path ahead and kept where the camera sees them (the view cone); each is planned
+from the current state with the batched min-snap and scored with
+
+    J = l1 * J_obs + l2 * J_dist + l3 * J_angle
+
+- ``J_obs = max_t relu(d_cutoff - c(t))``: how far the trajectory enters the cutoff
+  distance of an obstacle (``c`` is the clearance of the vehicle's body);
+- ``J_dist = d_goal(xi(T))^2 - d_goal(xi(0))^2``: negative progress in squared
+  collision-free geodesic distance (Fast Marching);
+- ``J_angle = mean_t |psi(t) - psi_opt(xi(t))|``: heading error against the steepest
+  descent of the geodesic field.
+
+Candidates whose trajectory comes closer to an obstacle than ``min_clearance_m`` are
+infeasible; the lowest-cost feasible candidate wins (the most clear one if none is).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from flight.frames import quat_to_yaw, world_to_heading, wrap_angle
+from flight.types import FlatState, Observation, Waypoint
+from planning.astar import NoPathError, astar
+from planning.fields import GoalFieldCache, ScalarField, optimal_heading_rad
+from planning.minsnap import EndCondition, MotionLimits, plan_segments, segment_durations_s
+from planning.occupancy import OccupancyGrid
+from planning.polynomial import derivative_basis
+from planning.view_cone import ViewCone, in_view
+
+NEAR_GOAL_M = 0.3  # within this geodesic distance the optimal heading is the goal bearing
+
+
+@dataclass(frozen=True)
+class ExpertConfig:
+    """Settings of the expert.
+
+    Attributes:
+        obstacle_weight: l1, weight of ``J_obs``.
+        progress_weight: l2, weight of ``J_dist``.
+        heading_weight: l3, weight of ``J_angle``.
+        cutoff_m: d_cutoff, clearance below which ``J_obs`` grows.
+        min_clearance_m: clearance below which a candidate is infeasible.
+        lookahead_m: arc lengths along the A* path where candidates are centred.
+        samples_per_anchor: random candidates drawn around each anchor.
+        sample_spread_m: standard deviation of those draws per axis.
+        trajectory_samples: points per candidate trajectory at which costs are taken.
+    """
+
+    obstacle_weight: float = 1.0
+    progress_weight: float = 1.0
+    heading_weight: float = 0.2
+    cutoff_m: float = 0.4
+    min_clearance_m: float = 0.05
+    lookahead_m: tuple[float, ...] = (0.5, 0.9, 1.3)
+    samples_per_anchor: int = 48
+    sample_spread_m: float = 0.25
+    trajectory_samples: int = 16
+
+    def __post_init__(self) -> None:
+        if not self.lookahead_m or min(self.lookahead_m) <= 0:
+            raise ValueError("lookahead_m must list positive arc lengths")
+        if self.samples_per_anchor < 0 or self.trajectory_samples < 2:
+            raise ValueError("samples_per_anchor must be >= 0 and trajectory_samples >= 2")
+        if self.cutoff_m <= 0 or self.sample_spread_m < 0:
+            raise ValueError("cutoff_m must be positive and sample_spread_m non-negative")
+
+
+@dataclass(frozen=True)
+class ExpertMaps:
+    """What the expert knows of a scene.
+
+    Attributes:
+        planning_grid: occupancy inflated by the vehicle's radius (A* and FMM run here).
+        obstacle_distance: signed distance (m) to the raw obstacles.
+        goal_fields: geodesic distance fields per goal, on ``planning_grid``.
+        vehicle_radius_m: the vehicle's radius; clearance = obstacle distance - radius.
+    """
+
+    planning_grid: OccupancyGrid
+    obstacle_distance: ScalarField
+    goal_fields: GoalFieldCache
+    vehicle_radius_m: float
+
+
+@dataclass(frozen=True)
+class CandidateScores:
+    """The scored candidates of one decision (world frame), for inspection and tests."""
+
+    targets: np.ndarray
+    obstacle_cost: np.ndarray
+    progress_cost: np.ndarray
+    heading_cost: np.ndarray
+    feasible: np.ndarray
+    total: np.ndarray
+
+
+class ExpertPolicy:
+    """The privileged expert of the paper, as a :class:`flight.interfaces.Policy`."""
+
+    name = "expert"
+    needs_image = False
+
+    def __init__(
+        self,
+        maps: ExpertMaps,
+        limits: MotionLimits,
+        view_cone: ViewCone,
+        config: ExpertConfig,
+        seed: int = 0,
+    ) -> None:
+        self._maps = maps
+        self._limits = limits
+        self._cone = view_cone
+        self._config = config
+        self._rng = np.random.default_rng(seed)
+        self._unit_times = np.linspace(0.0, 1.0, config.trajectory_samples)
+        self.last_scores: CandidateScores | None = None
+
+    @property
+    def maps(self) -> ExpertMaps:
+        """The maps the expert plans on."""
+        return self._maps
+
+    def propose(self, observation: Observation) -> Waypoint:
+        """The lowest-cost waypoint, heading frame."""
+        state = observation.state
+        position = state.position_m
+        yaw_rad = quat_to_yaw(state.quat_xyzw)
+        goal = observation.goal_world_m
+        field = self._maps.goal_fields.get(goal)
+        anchors = self._anchors(position, goal, field)
+        candidates = self._candidates(anchors)
+        offsets = world_to_heading(candidates - position, yaw_rad)
+        visible = in_view(offsets, self._cone) & ~self._maps.planning_grid.is_occupied(candidates)
+        if not visible.any():
+            # Nothing ahead is visible: turn toward the path first ("look before you leap").
+            toward = anchors[0] - position
+            bearing = float(wrap_angle(np.arctan2(toward[1], toward[0]) - yaw_rad))
+            self.last_scores = None
+            return Waypoint(np.zeros(3), bearing)
+        start = FlatState(
+            position,
+            state.velocity_mps,
+            np.zeros(3),
+            np.zeros(3),
+            yaw_rad,
+            float(state.body_rates_radps[2]),
+        )
+        targets = candidates[visible]
+        headings = self._target_headings(field, position, targets)
+        scores = self.score(start, np.column_stack([targets, headings]), field)
+        self.last_scores = scores
+        feasible_total = np.where(scores.feasible, scores.total, np.inf)
+        best = (
+            int(np.argmin(feasible_total))
+            if scores.feasible.any()
+            else int(np.argmin(scores.obstacle_cost))
+        )
+        chosen = scores.targets[best]
+        offset = world_to_heading(chosen[:3] - position, yaw_rad)
+        return Waypoint(offset, float(wrap_angle(chosen[3] - yaw_rad)))
+
+    def score(self, start: FlatState, targets: np.ndarray, field: ScalarField) -> CandidateScores:
+        """Plan and score candidate targets ``[x, y, z, yaw]`` (N, 4), world frame."""
+        config = self._config
+        durations = segment_durations_s(start, targets, self._limits, EndCondition.FREE)
+        coeffs = plan_segments(start, targets, durations, EndCondition.FREE)
+        basis = derivative_basis(durations[:, None] * self._unit_times[None, :], 0)  # (N, K, 8)
+        samples = np.einsum("nkc,nac->nka", basis, coeffs)  # (N, K, 4)
+        points = samples[..., :3].reshape(-1, 3)
+        shape = samples.shape[:2]
+        clearance = (
+            self._maps.obstacle_distance.sample(points).reshape(shape) - self._maps.vehicle_radius_m
+        )
+        obstacle_cost = np.maximum(config.cutoff_m - clearance, 0.0).max(axis=1)
+        distance_start = field.sample(start.position_m[None])[0]
+        distance_end = field.sample(samples[:, -1, :3])
+        progress_cost = distance_end**2 - distance_start**2
+        optimal = optimal_heading_rad(field, points).reshape(shape)
+        heading_cost = np.abs(wrap_angle(samples[..., 3] - optimal)).mean(axis=1)
+        total = (
+            config.obstacle_weight * obstacle_cost
+            + config.progress_weight * progress_cost
+            + config.heading_weight * heading_cost
+        )
+        return CandidateScores(
+            targets=targets,
+            obstacle_cost=obstacle_cost,
+            progress_cost=progress_cost,
+            heading_cost=heading_cost,
+            feasible=clearance.min(axis=1) >= config.min_clearance_m,
+            total=total,
+        )
+
+    def _anchors(self, position: np.ndarray, goal: np.ndarray, field: ScalarField) -> np.ndarray:
+        """Points of the A* path at the configured arc lengths ahead (the goal if nearer)."""
+        grid = self._maps.planning_grid
+        try:
+            path = astar(grid, _free_near(grid, position), goal, heuristic=field)
+        except NoPathError:
+            return np.asarray(goal, dtype=float)[None]
+        steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(steps)])
+        lengths = np.minimum(np.asarray(self._config.lookahead_m), arc[-1])
+        anchors = np.column_stack([np.interp(lengths, arc, path[:, i]) for i in range(3)])
+        return np.vstack([anchors, goal]) if arc[-1] <= max(self._config.lookahead_m) else anchors
+
+    def _candidates(self, anchors: np.ndarray) -> np.ndarray:
+        config = self._config
+        draws = self._rng.normal(
+            0.0, config.sample_spread_m, (len(anchors), config.samples_per_anchor, 3)
+        )
+        return np.vstack([anchors, (anchors[:, None, :] + draws).reshape(-1, 3)])
+
+    def _target_headings(
+        self, field: ScalarField, position: np.ndarray, targets: np.ndarray
+    ) -> np.ndarray:
+        """Heading at each target: down the geodesic field, or toward it near the goal."""
+        optimal = optimal_heading_rad(field, targets)
+        toward = targets - position
+        bearing = np.arctan2(toward[:, 1], toward[:, 0])
+        return np.where(field.sample(targets) > NEAR_GOAL_M, optimal, bearing)
+
+
+def _free_near(grid: OccupancyGrid, point: np.ndarray, search_m: float = 0.3) -> np.ndarray:
+    """``point`` if its voxel is free, else the nearest free voxel centre within ``search_m``."""
+    if not grid.is_occupied(point[None])[0]:
+        return point
+    steps = int(np.ceil(search_m / grid.resolution_m))
+    axis = np.arange(-steps, steps + 1) * grid.resolution_m
+    offsets = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3)
+    offsets = offsets[np.argsort(np.linalg.norm(offsets, axis=1))]
+    free = ~grid.is_occupied(point + offsets)
+    return point + offsets[np.argmax(free)] if free.any() else point

@@ -1,0 +1,338 @@
+"""Distance fields on an occupancy grid: clearance to obstacles and geodesic distance to a goal.
+
+A :class:`ScalarField` holds one value per voxel centre of a grid (same layout as
+:class:`planning.occupancy.OccupancyGrid`) and is sampled between centres by trilinear
+interpolation. The expert policy scores trajectories with two of them:
+
+- :func:`signed_distance`: metres to the nearest obstacle (negative inside obstacles).
+- :func:`geodesic_distance`: the collision-free path length to a goal through free space,
+  by the Fast Marching Method (scikit-fmm), and :func:`optimal_heading_rad`, the heading
+  of steepest descent of that field.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import skfmm
+from scipy import ndimage
+
+from planning.occupancy import (
+    BoolArray,
+    FloatArray,
+    OccupancyGrid,
+    as_points,
+    check_grid_geometry,
+)
+
+UNREACHABLE_M = 1e3
+"""Geodesic distance given to occupied voxels and to free voxels cut off from the goal (m).
+
+Finite, so that trilinear sampling and gradients stay finite; any value this large means
+"no way through" (it exceeds every path in an indoor scene)."""
+FAR_M = 1e3
+"""Signed distance everywhere in a grid without obstacles (negated in a grid without free
+voxels) (m)."""
+FMM_ORDER = 2
+"""Order of the fast-marching upwind scheme (2: < 1.5 % error in free space, see
+:func:`geodesic_distance`)."""
+SOURCE_RADIUS_VOXELS = 1.5
+"""Radius of the sphere around the goal whose surface starts the fast march (voxels)."""
+DEFAULT_CACHE_CAPACITY = 8
+"""Goal fields a :class:`GoalFieldCache` keeps by default."""
+
+
+@dataclass(frozen=True, eq=False)
+class ScalarField:
+    """A scalar per voxel centre of a grid, interpolated trilinearly in between.
+
+    Compared by identity (the arrays make value equality ambiguous). Arrays are copied
+    and made read-only on construction.
+
+    Attributes:
+        origin_m: world position of the centre of voxel (0, 0, 0), shape (3,).
+        resolution_m: voxel edge length (m), positive.
+        values: float array of shape (nx, ny, nz), the field at the voxel centres.
+        valid: optional bool array of shape (nx, ny, nz): the voxels whose values are
+            meaningful for differentiation (:meth:`gradient` never differences across an
+            invalid voxel). None means all voxels are valid.
+    """
+
+    origin_m: FloatArray
+    resolution_m: float
+    values: FloatArray
+    valid: BoolArray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "origin_m", check_grid_geometry(self.origin_m, self.resolution_m))
+        object.__setattr__(self, "resolution_m", float(self.resolution_m))
+        values = np.array(self.values, dtype=float)
+        if values.ndim != 3 or min(values.shape) < 1:
+            raise ValueError(f"values must be a non-empty 3-D array, got shape {values.shape}")
+        if not np.all(np.isfinite(values)):
+            raise ValueError("values must be finite")
+        values.setflags(write=False)
+        object.__setattr__(self, "values", values)
+        if self.valid is not None:
+            valid = np.array(self.valid, dtype=bool)
+            if valid.shape != values.shape:
+                raise ValueError(f"valid has shape {valid.shape}, values {values.shape}")
+            valid.setflags(write=False)
+            object.__setattr__(self, "valid", valid)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """Number of voxels along x, y and z."""
+        nx, ny, nz = self.values.shape
+        return (nx, ny, nz)
+
+    def matches(self, grid: OccupancyGrid) -> bool:
+        """Whether the field's voxels are exactly those of ``grid`` (same origin, edge, shape)."""
+        return (
+            self.shape == grid.shape
+            and self.resolution_m == grid.resolution_m
+            and bool(np.array_equal(self.origin_m, grid.origin_m))
+        )
+
+    def sample(self, points_m: object) -> FloatArray:
+        """The field at world points by trilinear interpolation between voxel centres.
+
+        Points outside the grid take the value at the nearest point of the box spanned by
+        the voxel centres (clamped).
+
+        Args:
+            points_m: (N, 3) or (3,) world positions.
+
+        Returns:
+            (N,) values.
+        """
+        return self._interpolate(self.values, as_points(points_m, "points_m"))
+
+    def gradient(self, points_m: object) -> FloatArray:
+        """The field's gradient (units per metre, world frame) at world points.
+
+        This is the trilinear interpolation (clamped like :meth:`sample`) of a gradient
+        precomputed at the voxel centres by central differences, as ``np.gradient``, except
+        that a difference is never taken across an invalid voxel (see ``valid``): there it
+        is one-sided, and zero where both neighbours along an axis are invalid or outside.
+        Invalid voxels themselves carry a zero gradient, so near obstacles the
+        interpolated gradient points the way the valid voxels around the point agree on.
+
+        Args:
+            points_m: (N, 3) or (3,) world positions.
+
+        Returns:
+            (N, 3) gradients.
+        """
+        return self._interpolate(self._gradient_volume, as_points(points_m, "points_m"))
+
+    @cached_property
+    def _gradient_volume(self) -> FloatArray:
+        """(nx, ny, nz, 3) gradient at the voxel centres, computed on first use."""
+        valid = np.ones(self.shape, dtype=bool) if self.valid is None else self.valid
+        gradient = np.zeros((*self.shape, 3))
+        for axis in range(3):
+            gradient[..., axis] = _masked_derivative(self.values, valid, axis, self.resolution_m)
+        gradient[~valid] = 0.0
+        return gradient
+
+    def _interpolate(self, volume: FloatArray, points: FloatArray) -> FloatArray:
+        """Trilinear interpolation of a (nx, ny, nz, ...) volume at (N, 3) world points."""
+        sizes = np.array(self.shape)
+        continuous = np.clip((points - self.origin_m) / self.resolution_m, 0.0, sizes - 1)
+        lower = np.minimum(np.floor(continuous).astype(np.int64), np.maximum(sizes - 2, 0))
+        upper = np.minimum(lower + 1, sizes - 1)
+        fraction = continuous - lower
+        result = np.zeros((len(points), *volume.shape[3:]))
+        for corner in range(8):
+            bits = [(corner >> axis) & 1 for axis in range(3)]
+            index = [np.where(bit, upper[:, axis], lower[:, axis]) for axis, bit in enumerate(bits)]
+            weight = np.ones(len(points))
+            for axis, bit in enumerate(bits):
+                weight = weight * (fraction[:, axis] if bit else 1.0 - fraction[:, axis])
+            corner_values = volume[index[0], index[1], index[2]]
+            result += weight.reshape(-1, *([1] * (volume.ndim - 3))) * corner_values
+        return result
+
+
+def _masked_derivative(
+    values: FloatArray, valid: BoolArray, axis: int, resolution_m: float
+) -> FloatArray:
+    """Derivative along ``axis``: central where both neighbours are valid, else one-sided."""
+    forward = np.zeros_like(values)
+    backward = np.zeros_like(values)
+    forward_ok = np.zeros_like(valid)
+    backward_ok = np.zeros_like(valid)
+    head = [slice(None)] * 3
+    tail = [slice(None)] * 3
+    head[axis] = slice(None, -1)
+    tail[axis] = slice(1, None)
+    lo, hi = tuple(head), tuple(tail)
+    step = values[hi] - values[lo]
+    pair_ok = valid[hi] & valid[lo]
+    forward[lo] = step
+    forward_ok[lo] = pair_ok
+    backward[hi] = step
+    backward_ok[hi] = pair_ok
+    both = forward_ok & backward_ok
+    derivative = np.where(forward_ok, forward, 0.0) + np.where(backward_ok, backward, 0.0)
+    derivative[both] *= 0.5
+    return derivative / resolution_m
+
+
+def signed_distance(grid: OccupancyGrid) -> ScalarField:
+    """Signed distance (m) from each voxel centre to the surface of the occupied voxels.
+
+    Convention (half a voxel): with ``d`` the exact Euclidean distance between the voxel's
+    centre and the nearest centre of the other kind (occupied for a free voxel, free for an
+    occupied one, ``scipy.ndimage.distance_transform_edt``), the value is ``d - res/2`` in
+    free voxels and ``-(d - res/2)`` in occupied ones. For a planar axis-aligned obstacle
+    face this is exactly the distance to the face (voxels on either side of it get +res/2
+    and -res/2, so the interpolated field is zero on the face); near convex corners and
+    edges of obstacles it overestimates the clearance by at most (sqrt(3) - 1)/2 voxels.
+    The outside of the grid is not an obstacle here. A grid without occupied voxels gives
+    ``FAR_M`` everywhere, one without free voxels ``-FAR_M``.
+    """
+    occupied = grid.occupied
+    res = grid.resolution_m
+    if not occupied.any():
+        values = np.full(grid.shape, FAR_M)
+    elif occupied.all():
+        values = np.full(grid.shape, -FAR_M)
+    else:
+        outside_m = ndimage.distance_transform_edt(~occupied, sampling=res)
+        inside_m = ndimage.distance_transform_edt(occupied, sampling=res)
+        values = np.where(occupied, 0.5 * res - inside_m, outside_m - 0.5 * res)
+    return ScalarField(grid.origin_m, res, values)
+
+
+def geodesic_distance(grid: OccupancyGrid, goal_m: object) -> ScalarField:
+    """Collision-free path length (m) from each voxel centre to the goal, by fast marching.
+
+    The goal is snapped to the centre of its voxel (so a field depends only on the goal's
+    voxel, see :class:`GoalFieldCache`). The front starts on the sphere of radius
+    ``SOURCE_RADIUS_VOXELS`` voxels around it: ``phi`` is the signed Euclidean distance
+    to that sphere, masked by the occupied voxels, and ``skfmm.distance`` (order
+    ``FMM_ORDER``) propagates it through the free voxels (6-connected fronts, continuous
+    paths, so it approximates the true Euclidean geodesic rather than a grid-path length).
+    The field is that distance plus the sphere's radius, and the straight distance within
+    the sphere (the goal voxel holds 0); in free space the error against the exact
+    distance stays below about 1.5 % (order 2).
+
+    Occupied voxels, and free voxels that no free path connects to the goal, hold
+    ``UNREACHABLE_M`` and are marked invalid (so :meth:`ScalarField.gradient` ignores
+    them). Pass an already inflated grid: the distance is that of the grid's centre-line
+    through free voxels.
+
+    Args:
+        grid: occupancy, typically inflated by the vehicle's radius.
+        goal_m: goal position (3,), world frame.
+
+    Raises:
+        ValueError: the goal lies outside the grid or in an occupied voxel.
+    """
+    goal = as_points(goal_m, "goal_m")
+    if len(goal) != 1:
+        raise ValueError(f"goal_m must be one point, got {len(goal)}")
+    goal_index = grid.world_to_index(goal)[0]
+    if not grid.index_in_bounds(goal_index[None])[0]:
+        raise ValueError(f"goal {goal[0].tolist()} lies outside the grid")
+    if grid.occupied[tuple(goal_index)]:
+        raise ValueError(
+            f"goal {goal[0].tolist()} lies in occupied voxel {goal_index.tolist()} "
+            "(of the inflated grid: too close to an obstacle)"
+        )
+    res = grid.resolution_m
+    radius_m = SOURCE_RADIUS_VOXELS * res
+    phi = np.full(grid.shape, 2.0 * radius_m)
+    reach = int(np.ceil(SOURCE_RADIUS_VOXELS)) + 1
+    window = tuple(
+        slice(max(index - reach, 0), min(index + reach + 1, size))
+        for index, size in zip(goal_index, grid.shape, strict=True)
+    )
+    offsets = np.meshgrid(
+        *(np.arange(s.start, s.stop) - index for s, index in zip(window, goal_index, strict=True)),
+        indexing="ij",
+    )
+    phi[window] = res * np.sqrt(sum(offset.astype(float) ** 2 for offset in offsets)) - radius_m
+    occupied = grid.occupied
+    try:
+        marched = skfmm.distance(np.ma.MaskedArray(phi, occupied), dx=res, order=FMM_ORDER)
+        reachable = ~np.ma.getmaskarray(marched)
+        distance_m = np.ma.getdata(marched) + radius_m
+    except ValueError:
+        # No free voxel borders the source sphere: the goal's neighbourhood is enclosed.
+        reachable = (phi < 0.0) & ~occupied
+        distance_m = phi + radius_m
+    # Within the source sphere (its neighbours), the straight distance is exact.
+    near_goal = (phi < 0.0) & reachable
+    distance_m[near_goal] = phi[near_goal] + radius_m
+    values = np.where(reachable, distance_m, UNREACHABLE_M)
+    return ScalarField(grid.origin_m, res, values, valid=reachable)
+
+
+def optimal_heading_rad(field: ScalarField, points_m: object) -> FloatArray:
+    """Horizontal heading of steepest descent of a (geodesic) field at world points.
+
+    ``atan2(-dy, -dx)`` of :meth:`ScalarField.gradient`: the yaw (rad, world frame, from
+    +x toward +y) that points the way the distance to the goal falls fastest. 0 where the
+    horizontal gradient vanishes (at the goal, inside obstacles).
+
+    Args:
+        field: typically from :func:`geodesic_distance`.
+        points_m: (N, 3) or (3,) world positions.
+
+    Returns:
+        (N,) headings in (-pi, pi].
+    """
+    gradient = field.gradient(points_m)
+    dx, dy = gradient[:, 0], gradient[:, 1]
+    return np.where(np.hypot(dx, dy) > 0.0, np.arctan2(-dy, -dx), 0.0)
+
+
+class GoalFieldCache:
+    """Geodesic fields of one grid by goal, computed once per goal voxel (least recently used).
+
+    Args:
+        grid: the (inflated) occupancy the fields are computed on.
+        capacity: fields kept; the least recently used one is dropped beyond it.
+
+    Raises:
+        ValueError: ``capacity`` is below 1.
+    """
+
+    def __init__(self, grid: OccupancyGrid, capacity: int = DEFAULT_CACHE_CAPACITY) -> None:
+        if capacity < 1:
+            raise ValueError(f"capacity must be at least 1, got {capacity}")
+        self._grid = grid
+        self._capacity = capacity
+        self._fields: OrderedDict[tuple[int, int, int], ScalarField] = OrderedDict()
+
+    @property
+    def grid(self) -> OccupancyGrid:
+        """The grid the fields are computed on."""
+        return self._grid
+
+    def __len__(self) -> int:
+        return len(self._fields)
+
+    def get(self, goal_m: object) -> ScalarField:
+        """The geodesic field to ``goal_m`` (see :func:`geodesic_distance`), cached by voxel.
+
+        Raises:
+            ValueError: as :func:`geodesic_distance`.
+        """
+        i, j, k = (int(index) for index in self._grid.world_to_index(goal_m)[0])
+        key = (i, j, k)
+        field = self._fields.get(key)
+        if field is not None:
+            self._fields.move_to_end(key)
+            return field
+        field = geodesic_distance(self._grid, goal_m)
+        self._fields[key] = field
+        if len(self._fields) > self._capacity:
+            self._fields.popitem(last=False)
+        return field

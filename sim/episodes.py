@@ -1,0 +1,358 @@
+"""Seeded (start, goal) episodes in a scene, each tagged with what makes it hard.
+
+Categories, each decided by the geometry of the collision-free geodesic path (found by
+A* on the planning grid, with the start's Fast Marching field as its heuristic):
+
+- ``doorway``: start and goal lie in different rooms and the path goes through a doorway;
+- ``under``: the path passes beneath an obstacle (not the ceiling);
+- ``over``: the path rises above both the start and the goal by ``RISE_M`` over an
+  obstacle below it;
+- ``corner``: the path stays near the start and goal heights and turns by at least
+  ``CORNER_TURN_DEG`` around something in the way.
+
+Every episode's straight line from start to goal is blocked, so none is solved by
+flying straight. The same seed gives the same episodes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from planning.astar import NoPathError, astar, path_length_m
+from planning.expert import ExpertMaps
+from planning.fields import ScalarField, geodesic_distance
+from planning.occupancy import OccupancyGrid
+from sim.maps import CACHE_DIR, expert_maps
+from sim.profile import SimProfile
+from sim.scene import Scene, load_scene
+from sim.vehicle_params import load_vehicle
+
+CATEGORIES = ("corner", "over", "under", "doorway")
+RISE_M = 0.25
+DIP_M = 0.15
+CORNER_TURN_DEG = 45.0
+LEVEL_BAND_M = 0.3
+MIN_SEPARATION_M = 1.5
+WALL_MARGIN_M = 0.35  # starts and goals keep this clearance from every obstacle
+END_MARGIN_M = 0.3  # over and under ends keep this clearance (they stand near furniture)
+STRADDLE_DIRECTIONS = 12
+GOALS_PER_START = 40
+ATTEMPTS_PER_EPISODE = 40
+SAMPLER_VERSION = 1  # bump when sampling changes, to invalidate cached episodes
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One evaluation episode.
+
+    Attributes:
+        scene: scene name.
+        seed: the seed the episode was drawn with.
+        index: its position in the drawn list.
+        category: one of :data:`CATEGORIES`.
+        start_m: start position (hovering), world frame.
+        start_yaw_rad: start heading.
+        goal_m: goal position, world frame.
+        geodesic_m: collision-free path length from start to goal.
+    """
+
+    scene: str
+    seed: int
+    index: int
+    category: str
+    start_m: tuple[float, float, float]
+    start_yaw_rad: float
+    goal_m: tuple[float, float, float]
+    geodesic_m: float
+
+
+def classify(
+    raw: OccupancyGrid, planning: OccupancyGrid, scene: Scene, path: np.ndarray
+) -> str | None:
+    """The category of a geodesic ``path`` (K, 3) from its first to its last point, or None.
+
+    ``raw`` is the obstacle grid, ``planning`` the inflated one. A path with a clear
+    straight line from start to goal has no category.
+    """
+    start, goal = path[0], path[-1]
+    if _segment_free(planning, start, goal):
+        return None
+    if scene.room_of(start) != scene.room_of(goal) and _through_doorway(scene, path):
+        return "doorway"
+    covered = _covered(raw, path, scene.interior_bounds()[1][2])
+    if covered.any() and path[:, 2].min() < min(start[2], goal[2]) - DIP_M:
+        return "under"
+    top = int(np.argmax(path[:, 2]))
+    if path[top, 2] > max(start[2], goal[2]) + RISE_M and _obstacle_below(raw, path[top]):
+        return "over"
+    line_z = np.interp(np.arange(len(path)), [0, len(path) - 1], [start[2], goal[2]])
+    level = np.abs(path[:, 2] - line_z).max() < LEVEL_BAND_M
+    if level and _turn_deg(path) >= CORNER_TURN_DEG:
+        return "corner"
+    return None
+
+
+def draw_episodes(
+    profile: SimProfile, scenes: Sequence[str], count: int, seed: int
+) -> list[Episode]:
+    """``count`` episodes spread evenly over ``scenes`` (names or paths), cached on disk."""
+    radius_m = load_vehicle(profile.vehicle).body_radius_m
+    episodes: list[Episode] = []
+    for index, name in enumerate(scenes):
+        share = count // len(scenes) + (1 if index < count % len(scenes) else 0)
+        if share == 0:
+            continue
+        scene = load_scene(name)
+        scene_seed = seed + 7919 * index
+        key = hashlib.sha256(f"{SAMPLER_VERSION}:{radius_m}:{scene!r}".encode()).hexdigest()[:16]
+        path = CACHE_DIR / "episodes" / f"{scene.name}-{key}-{scene_seed}-{share}.json"
+        if path.exists():
+            drawn = [_episode_from_dict(row) for row in json.loads(path.read_text())]
+        else:
+            maps, raw = expert_maps(scene, radius_m)
+            drawn = sample_episodes(scene, maps, raw, share, scene_seed)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps([asdict(e) for e in drawn]))
+        episodes += [replace(e, scene=name) for e in drawn]
+    return episodes
+
+
+def sample_episodes(
+    scene: Scene, maps: ExpertMaps, raw: OccupancyGrid, count: int, seed: int
+) -> list[Episode]:
+    """Draw ``count`` episodes in ``scene``, cycling through the categories.
+
+    A category the scene cannot offer within ``ATTEMPTS_PER_EPISODE`` proposals is
+    skipped for that episode (the next one is tried), so every episode has a category.
+
+    Raises:
+        ValueError: the scene offers no category at all.
+    """
+    rng = np.random.default_rng(seed)
+    sampler = _Sampler(scene, maps, raw, rng)
+    episodes: list[Episode] = []
+    while len(episodes) < count:
+        found = None
+        for offset in range(len(CATEGORIES)):
+            target = CATEGORIES[(len(episodes) + offset) % len(CATEGORIES)]
+            found = sampler.draw(target)
+            if found is not None:
+                break
+        if found is None:
+            raise ValueError(f"scene {scene.name!r} offers no episode of any category")
+        category, path = found
+        toward = path[min(len(path) - 1, 20)] - path[0]
+        yaw = float(np.arctan2(toward[1], toward[0]) + rng.uniform(-np.pi / 4, np.pi / 4))
+        episodes.append(
+            Episode(
+                scene=scene.name,
+                seed=seed,
+                index=len(episodes),
+                category=category,
+                start_m=_rounded(path[0]),
+                start_yaw_rad=round(yaw, 4),
+                goal_m=_rounded(path[-1]),
+                geodesic_m=round(path_length_m(path), 4),
+            )
+        )
+    return episodes
+
+
+class _Sampler:
+    """Proposes (start, goal) pairs shaped for each category and keeps those that classify.
+
+    ``over`` and ``under`` pairs straddle a floor box or an overhang (a shelf, or a box
+    hanging from the ceiling) at heights its body blocks; ``corner`` and ``doorway`` pairs
+    share one start's Fast Marching field, which makes A* between them cheap.
+    """
+
+    def __init__(
+        self, scene: Scene, maps: ExpertMaps, raw: OccupancyGrid, rng: np.random.Generator
+    ) -> None:
+        self._scene = scene
+        self._maps = maps
+        self._raw = raw
+        self._rng = rng
+        self._points = _candidate_points(maps, scene)
+        corridors = [room for room in scene.rooms if room.kind == "corridor"]
+        in_corridor = np.array(
+            [any(c.contains(tuple(p[:2])) for c in corridors) for p in self._points]
+        )
+        self._corridor_points = self._points[in_corridor] if in_corridor.any() else self._points
+        ceiling_m = scene.interior_bounds()[1][2]
+        self._floor_boxes = [
+            b
+            for b in scene.boxes
+            if b.aabb()[0][2] < 0.05 and 0.5 < b.aabb()[1][2] < ceiling_m - 0.8
+        ]
+        self._overhangs = [b.aabb() for b in scene.boxes if b.aabb()[0][2] > 0.4] + [
+            s.primitives()[0].aabb() for s in scene.shelves
+        ]
+
+    def draw(self, target: str) -> tuple[str, np.ndarray] | None:
+        for _ in range(ATTEMPTS_PER_EPISODE):
+            found = self._propose(target)
+            if found is not None:
+                return found
+        return None
+
+    def _propose(self, target: str) -> tuple[str, np.ndarray] | None:
+        if target in ("over", "under"):
+            obstacles = (
+                [b.aabb() for b in self._floor_boxes] if target == "over" else self._overhangs
+            )
+            if not obstacles:
+                return None
+            low, high = obstacles[self._rng.integers(len(obstacles))]
+            z_low = 0.4 if target == "over" else low[2] + 0.05
+            ceiling_m = self._scene.interior_bounds()[1][2]
+            z_high = high[2] - 0.1 if target == "over" else min(high[2], ceiling_m) - END_MARGIN_M
+            pair = self._straddle(np.asarray(low), np.asarray(high), z_low, z_high)
+            if pair is None:
+                return None
+            return self._path_if(target, *pair, heuristic=None)
+        starts = self._corridor_points if target == "corner" else self._points
+        start = starts[self._rng.integers(len(starts))]
+        goals = self._points[self._rng.integers(len(self._points), size=GOALS_PER_START)]
+        distance = np.linalg.norm(goals - start, axis=1)
+        start_room = self._scene.room_of(start)
+        rooms = [self._scene.room_of(goal) for goal in goals]
+        if target == "corner":
+            # Around a corner without a doorway: within a room, or along the corridors.
+            near = np.array(
+                [room == start_room or self._corridors({room, start_room}) for room in rooms]
+            )
+            level = np.abs(goals[:, 2] - start[2]) < 0.3
+            goals = goals[near & level & (distance >= MIN_SEPARATION_M)]
+        else:
+            other = np.array([room not in (None, start_room) for room in rooms])
+            goals = goals[other & (distance >= MIN_SEPARATION_M)]
+        if len(goals) == 0:
+            return None
+        field = geodesic_distance(self._maps.planning_grid, start)
+        for goal in goals:
+            found = self._path_if(target, goal, start, heuristic=field)
+            if found is not None:
+                category, path = found
+                return category, path[::-1]
+        return None
+
+    def _straddle(
+        self, low: np.ndarray, high: np.ndarray, z_low: float, z_high: float
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Two free points on opposite sides of the box ``low``..``high``, across its long side."""
+        if z_high <= z_low:
+            return None
+        centre = (low + high) / 2
+        half = (high - low) / 2
+        across = 0.0 if half[0] <= half[1] else np.pi / 2  # across the box's long side
+        jitter = self._rng.uniform(-np.pi / 6, np.pi / 6, STRADDLE_DIRECTIONS)
+        for angle in across + jitter:
+            direction = np.array([np.cos(angle), np.sin(angle), 0.0])
+            reach = abs(direction[0]) * half[0] + abs(direction[1]) * half[1]
+            ends = np.array(
+                [
+                    centre + sign * direction * (reach + self._rng.uniform(0.5, 1.2))
+                    for sign in (-1.0, 1.0)
+                ]
+            )
+            ends[:, 2] = self._rng.uniform(z_low, z_high, size=2)
+            clearance = self._maps.obstacle_distance.sample(ends)
+            same_room = self._scene.room_of(ends[0]) == self._scene.room_of(ends[1])
+            inside = self._maps.planning_grid.in_bounds(ends).all()
+            if same_room and inside and (clearance >= END_MARGIN_M).all():
+                return ends[0], ends[1]
+        return None
+
+    def _corridors(self, names: set[str | None]) -> bool:
+        kinds = {room.name: room.kind for room in self._scene.rooms}
+        return all(kinds.get(name) == "corridor" for name in names if name is not None)
+
+    def _path_if(
+        self, target: str, start: np.ndarray, goal: np.ndarray, heuristic: ScalarField | None
+    ) -> tuple[str, np.ndarray] | None:
+        try:
+            path = astar(self._maps.planning_grid, start, goal, heuristic=heuristic)
+        except NoPathError:
+            return None
+        category = classify(self._raw, self._maps.planning_grid, self._scene, path)
+        return (target, path) if category == target else None
+
+
+def _episode_from_dict(row: dict[str, object]) -> Episode:
+    fields = dict(row)
+    fields["start_m"] = tuple(fields["start_m"])  # type: ignore[arg-type]
+    fields["goal_m"] = tuple(fields["goal_m"])  # type: ignore[arg-type]
+    return Episode(**fields)  # type: ignore[arg-type]
+
+
+def _candidate_points(maps: ExpertMaps, scene: Scene) -> np.ndarray:
+    """Free voxel centres with a margin from obstacles, at flying heights."""
+    points = maps.planning_grid.free_points()
+    clearance = maps.obstacle_distance.sample(points)
+    ceiling_m = scene.interior_bounds()[1][2]
+    keep = (
+        (clearance >= WALL_MARGIN_M)
+        & (points[:, 2] >= 0.4)
+        & (points[:, 2] <= min(2.0, ceiling_m - WALL_MARGIN_M))
+    )
+    if not keep.any():
+        raise ValueError(f"scene {scene.name!r} has no free space for episodes")
+    return points[keep]
+
+
+def _segment_free(grid: OccupancyGrid, a: np.ndarray, b: np.ndarray) -> bool:
+    steps = max(2, int(np.ceil(np.linalg.norm(b - a) / (0.5 * grid.resolution_m))))
+    points = a + np.linspace(0.0, 1.0, steps)[:, None] * (b - a)
+    return not grid.is_occupied(points).any()
+
+
+def _covered(raw: OccupancyGrid, path: np.ndarray, ceiling_m: float) -> np.ndarray:
+    """For each path point, whether an obstacle other than the ceiling lies above it."""
+    heights = np.arange(0.1, 3.0, raw.resolution_m)
+    above = path[:, None, :] + heights[None, :, None] * np.array([0.0, 0.0, 1.0])
+    below_ceiling = above[..., 2] < ceiling_m - raw.resolution_m
+    occupied = raw.is_occupied(above.reshape(-1, 3)).reshape(above.shape[:2]) & below_ceiling
+    return occupied.any(axis=1)
+
+
+def _obstacle_below(raw: OccupancyGrid, point: np.ndarray) -> bool:
+    heights = np.arange(0.1, point[2] - raw.resolution_m, raw.resolution_m)
+    below = point[None, :] - heights[:, None] * np.array([0.0, 0.0, 1.0])
+    return bool(raw.is_occupied(below).any())
+
+
+def _through_doorway(scene: Scene, path: np.ndarray) -> bool:
+    """Whether the path crosses a wall's plane inside one of its doorways."""
+    for door in scene.doorways():
+        normal = np.asarray(door.normal_xy)
+        along = np.array([-normal[1], normal[0]])
+        offset = path[:, :2] - np.asarray(door.center_xy_m)
+        side = offset @ normal
+        crossing = np.flatnonzero(np.sign(side[:-1]) * np.sign(side[1:]) < 0)
+        if crossing.size and (np.abs(offset[crossing] @ along) <= door.width_m / 2).any():
+            return True
+    return False
+
+
+def _turn_deg(path: np.ndarray) -> float:
+    """Largest horizontal angle between the path's initial and any later direction."""
+    horizontal = path[:, :2]
+    steps = horizontal[5:] - horizontal[0]
+    lengths = np.linalg.norm(steps, axis=1)
+    if not (lengths > 0.3).any():
+        return 0.0
+    first = steps[np.argmax(lengths > 0.3)]
+    later = steps[lengths > 0.3]
+    cosines = later @ first / (np.linalg.norm(later, axis=1) * np.linalg.norm(first))
+    return float(np.degrees(np.arccos(np.clip(cosines.min(), -1.0, 1.0))))
+
+
+def _rounded(point: np.ndarray) -> tuple[float, float, float]:
+    x, y, z = (round(float(v), 3) for v in point)
+    return (x, y, z)

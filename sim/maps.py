@@ -1,0 +1,73 @@
+"""The expert's maps of a scene, built from the physics world and cached on disk.
+
+The scene is loaded into a bare PyBullet client and voxelised from its collision
+geometry (so assets and user meshes count); the grid is cached under
+``$CF_NAV_CACHE/maps`` (default ``~/.cache/cf-nav/maps``) keyed by the scene's content.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from planning.expert import ExpertMaps
+from planning.fields import GoalFieldCache, signed_distance
+from planning.occupancy import OccupancyGrid
+from sim.mapping import occupancy_from_world
+from sim.scene import Scene, build_scene
+
+MAP_RESOLUTION_M = 0.05
+MAP_FORMAT = 1  # bump when the voxelisation changes, to invalidate caches
+CACHE_DIR = Path(os.environ.get("CF_NAV_CACHE", Path.home() / ".cache" / "cf-nav")) / "maps"
+
+
+def obstacle_grid(scene: Scene, resolution_m: float = MAP_RESOLUTION_M) -> OccupancyGrid:
+    """The scene's obstacles (floor, walls, ceiling, furniture) as voxels, from the cache."""
+    key = hashlib.sha256(f"{MAP_FORMAT}:{resolution_m}:{scene!r}".encode()).hexdigest()[:20]
+    path = CACHE_DIR / f"{scene.name}-{key}.npz"
+    if path.exists():
+        with np.load(path) as data:
+            return OccupancyGrid(data["origin_m"], float(data["resolution_m"]), data["occupied"])
+    grid = _voxelise(scene, resolution_m)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".partial.npz")
+    np.savez_compressed(
+        partial, origin_m=grid.origin_m, resolution_m=grid.resolution_m, occupied=grid.occupied
+    )
+    partial.replace(path)
+    return grid
+
+
+def expert_maps(scene: Scene, vehicle_radius_m: float) -> tuple[ExpertMaps, OccupancyGrid]:
+    """The expert's maps of ``scene`` and the raw obstacle grid they come from."""
+    raw = obstacle_grid(scene)
+    planning = raw.inflated(vehicle_radius_m)
+    maps = ExpertMaps(
+        planning_grid=planning,
+        obstacle_distance=signed_distance(raw),
+        goal_fields=GoalFieldCache(planning),
+        vehicle_radius_m=vehicle_radius_m,
+    )
+    return maps, raw
+
+
+def _voxelise(scene: Scene, resolution_m: float) -> OccupancyGrid:
+    client = p.connect(p.DIRECT)
+    try:
+        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
+        floor_id = p.createMultiBody(0.0, plane, physicsClientId=client)
+        build_scene(client, scene, floor_id)
+        low, high = scene.interior_bounds()
+        margin = 2 * resolution_m
+        return occupancy_from_world(
+            client,
+            np.asarray(low) - margin,
+            np.asarray(high) + margin,
+            resolution_m,
+        )
+    finally:
+        p.disconnect(client)

@@ -1,0 +1,28 @@
+"""Policies for simulated flights, including those that need the scene (the expert)."""
+
+from __future__ import annotations
+
+from flight.interfaces import Policy
+from flight.policies import POLICY_NAMES, make_policy
+from planning.expert import ExpertPolicy
+from sim.maps import expert_maps
+from sim.profile import SimProfile
+from sim.scene import Scene
+from sim.vehicle_params import load_vehicle
+
+SIM_POLICY_NAMES = (*POLICY_NAMES, "expert")
+
+
+def make_sim_policy(name: str, profile: SimProfile, scene: Scene, seed: int = 0) -> Policy:
+    """Build policy ``name`` for a flight in ``scene``.
+
+    Raises:
+        ValueError: ``name`` is not one of :data:`SIM_POLICY_NAMES`.
+    """
+    if name == "expert":
+        maps, _ = expert_maps(scene, load_vehicle(profile.vehicle).body_radius_m)
+        navigation = profile.navigation
+        return ExpertPolicy(maps, navigation.limits, navigation.view_cone, profile.expert, seed)
+    if name in POLICY_NAMES:
+        return make_policy(name, profile.direct_max_step_m)
+    raise ValueError(f"unknown policy {name!r}; allowed: {', '.join(SIM_POLICY_NAMES)}")

@@ -1,0 +1,225 @@
+"""Procedural textures: seeded, tileable images written as PNGs to a cache directory.
+
+A texture is named ``procedural:<kind>:<seed>`` in a scene file. The kind fixes the
+pattern and the palette its colours are drawn from; the seed picks the colours and the
+details. Every image tiles seamlessly and covers :data:`TEXTURE_REPEAT_M` of surface,
+the repeat of PyBullet's textured ground plane.
+
+Images are cached under ``$CF_NAV_CACHE/textures`` (default ``~/.cache/cf-nav/textures``),
+never in the repository, with names made from the kind and seed, so the same spec always
+gives the same file.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+PROCEDURAL_PREFIX = "procedural:"
+TEXTURE_REPEAT_M = 2.0
+"""Surface size one texture image covers, metres (PyBullet's ground plane repeats every 2 m)."""
+SIZE_PX = 256
+_FORMAT_VERSION = 1
+"""Part of every cached file name: bump it when a pattern changes."""
+
+Rgb = tuple[int, int, int]
+Image = np.ndarray
+
+
+@dataclass(frozen=True)
+class TextureKind:
+    """A procedural pattern and the palette its colours come from."""
+
+    palette: tuple[Rgb, ...]
+    draw: Callable[[np.random.Generator, tuple[Rgb, ...]], Image]
+
+
+def _grid(cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel coordinates scaled so that ``cells`` cells span the image: (rows, cols)."""
+    coords = (np.arange(SIZE_PX) + 0.5) * cells / SIZE_PX
+    return np.meshgrid(coords, coords, indexing="ij")
+
+
+def _periodic_noise(rng: np.random.Generator, max_frequency: int) -> np.ndarray:
+    """Smooth noise in [0, 1] that tiles: random Fourier modes up to ``max_frequency``."""
+    spectrum = np.zeros((SIZE_PX, SIZE_PX), dtype=complex)
+    freqs = np.fft.fftfreq(SIZE_PX, 1.0 / SIZE_PX)
+    fy, fx = np.meshgrid(freqs, freqs, indexing="ij")
+    radius = np.hypot(fx, fy)
+    band = (radius > 0) & (radius <= max_frequency)
+    count = int(band.sum())
+    spectrum[band] = (rng.normal(size=count) + 1j * rng.normal(size=count)) / radius[band]
+    field = np.real(np.fft.ifft2(spectrum))
+    return (field - field.min()) / (np.ptp(field) + 1e-12)
+
+
+def _pick(rng: np.random.Generator, palette: tuple[Rgb, ...], count: int) -> np.ndarray:
+    """``count`` distinct palette colours as float RGB rows."""
+    chosen = rng.choice(len(palette), size=count, replace=False)
+    return np.array([palette[i] for i in chosen], dtype=float)
+
+
+def _blend(weight: np.ndarray, a: np.ndarray, b: np.ndarray) -> Image:
+    return weight[..., None] * a + (1.0 - weight[..., None]) * b
+
+
+def _checker(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    a, b = _pick(rng, palette, 2)
+    rows, cols = _grid(int(rng.choice([4, 8])))
+    squares = ((np.floor(rows) + np.floor(cols)) % 2).astype(float)
+    return _blend(squares, a, b) * (0.94 + 0.06 * _periodic_noise(rng, 24))[..., None]
+
+
+def _wood(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    dark, light = _pick(rng, palette, 2)
+    planks = int(rng.choice([8, 10, 16]))
+    rows, _ = _grid(planks)
+    plank = np.floor(rows).astype(int)
+    shade = rng.uniform(0.8, 1.0, size=planks)[plank]
+    grain = 0.5 + 0.5 * np.sin(2 * np.pi * (rows * 3 + 2.0 * _periodic_noise(rng, 6)))
+    seam = (rows % 1.0) < 0.06
+    image = _blend(grain, dark, light) * shade[..., None]
+    image[seam] *= 0.55
+    return image
+
+
+def _tiles(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    tile, grout = _pick(rng, palette, 2)
+    cells = int(rng.choice([4, 8]))
+    rows, cols = _grid(cells)
+    jitter = rng.uniform(0.88, 1.0, size=(cells, cells))
+    image = tile * jitter[np.floor(rows).astype(int), np.floor(cols).astype(int)][..., None]
+    joint = ((rows % 1.0) < 0.05) | ((cols % 1.0) < 0.05)
+    image[joint] = grout
+    return image
+
+
+def _noise(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    a, b = _pick(rng, palette, 2)
+    return _blend(_periodic_noise(rng, int(rng.integers(4, 12))), a, b)
+
+
+def _bricks(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    brick, mortar = _pick(rng, palette, 2)
+    courses = int(rng.choice([16, 24]))
+    rows, cols = _grid(courses)
+    course = np.floor(rows).astype(int)
+    along = cols / 2 + 0.5 * (course % 2)
+    shade = rng.uniform(0.75, 1.0, size=(courses, courses))
+    image = brick * shade[course, np.floor(along).astype(int) % (courses // 2)][..., None]
+    joint = ((rows % 1.0) < 0.12) | ((along % 1.0) < 0.06)
+    image[joint] = mortar
+    return image
+
+
+def _dots(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    dot, ground = _pick(rng, palette, 2)
+    rows, cols = _grid(int(rng.choice([6, 8, 12])))
+    offset_rows = rows + 0.5 * (np.floor(cols) % 2)
+    distance = np.hypot(offset_rows % 1.0 - 0.5, cols % 1.0 - 0.5)
+    return _blend((distance < rng.uniform(0.2, 0.35)).astype(float), dot, ground)
+
+
+def _waves(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    a, b = _pick(rng, palette, 2)
+    rows, cols = _grid(1)
+    bands, wiggles = int(rng.integers(5, 10)), int(rng.integers(1, 4))
+    phase = bands * rows + rng.uniform(0.3, 0.8) * np.sin(2 * np.pi * wiggles * cols)
+    return _blend(0.5 + 0.5 * np.sin(2 * np.pi * phase), a, b)
+
+
+TEXTURE_KINDS: dict[str, TextureKind] = {
+    "checker": TextureKind(
+        ((60, 60, 70), (200, 200, 205), (90, 110, 140), (230, 225, 210), (150, 40, 40)), _checker
+    ),
+    "wood": TextureKind(
+        ((120, 80, 45), (165, 115, 70), (200, 160, 110), (95, 60, 35), (185, 140, 95)), _wood
+    ),
+    "tiles": TextureKind(
+        ((225, 222, 212), (180, 190, 200), (140, 140, 135), (240, 240, 240), (205, 195, 175)),
+        _tiles,
+    ),
+    "noise": TextureKind(
+        ((235, 232, 225), (200, 205, 210), (215, 200, 185), (175, 185, 170), (245, 240, 230)),
+        _noise,
+    ),
+    "bricks": TextureKind(
+        ((160, 70, 50), (130, 55, 45), (190, 110, 80), (205, 200, 190), (110, 105, 100)), _bricks
+    ),
+    "dots": TextureKind(
+        ((40, 130, 130), (220, 170, 40), (110, 60, 140), (250, 245, 235), (30, 50, 90)), _dots
+    ),
+    "waves": TextureKind(
+        ((70, 140, 70), (230, 120, 40), (250, 220, 170), (35, 90, 60), (180, 210, 120)), _waves
+    ),
+}
+
+
+def parse_procedural(spec: str) -> tuple[str, int]:
+    """Split ``procedural:<kind>:<seed>`` into kind and seed.
+
+    Raises:
+        ValueError: not of that form, or an unknown kind.
+    """
+    parts = spec.split(":")
+    if len(parts) != 3 or parts[0] + ":" != PROCEDURAL_PREFIX or not parts[2].isdigit():
+        raise ValueError(f"expected 'procedural:<kind>:<seed>', got {spec!r}")
+    if parts[1] not in TEXTURE_KINDS:
+        raise ValueError(f"unknown texture kind {parts[1]!r} (known: {', '.join(TEXTURE_KINDS)})")
+    return parts[1], int(parts[2])
+
+
+def render_texture(kind: str, seed: int) -> Image:
+    """The ``SIZE_PX`` x ``SIZE_PX`` RGB image (uint8) of a procedural texture.
+
+    Raises:
+        KeyError: unknown kind.
+    """
+    texture = TEXTURE_KINDS[kind]
+    image = texture.draw(np.random.default_rng(seed), texture.palette)
+    return np.clip(np.rint(image), 0, 255).astype(np.uint8)
+
+
+def cache_dir() -> Path:
+    """Where generated textures are written (created on demand)."""
+    return Path(os.environ.get("CF_NAV_CACHE", Path.home() / ".cache" / "cf-nav")) / "textures"
+
+
+def procedural_texture_file(spec: str) -> Path:
+    """The cached PNG of a ``procedural:<kind>:<seed>`` texture, generated if missing.
+
+    Raises:
+        ValueError: a malformed spec or unknown kind.
+    """
+    kind, seed = parse_procedural(spec)
+    path = cache_dir() / f"{kind}-{seed}-v{_FORMAT_VERSION}.png"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        write_png(partial, render_texture(kind, seed))
+        partial.replace(path)
+    return path
+
+
+def write_png(path: Path, rgb: Image) -> None:
+    """Write an ``(H, W, 3)`` uint8 image as an 8-bit RGB PNG (no dependency beyond zlib)."""
+    height, width, _ = rgb.shape
+    rows = np.concatenate([np.zeros((height, 1), np.uint8), rgb.reshape(height, -1)], axis=1)
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        body = tag + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    path.write_bytes(
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(rows.tobytes(), 6))
+        + chunk(b"IEND", b"")
+    )

@@ -1,0 +1,62 @@
+"""Benchmark of the expert: its goal fields and its per-decision cost in the novel scene."""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from flight.types import Observation, Waypoint
+from planning.expert import ExpertPolicy
+from planning.fields import geodesic_distance
+from sim.episode import run_episode
+from sim.episodes import draw_episodes
+from sim.policies import make_sim_policy
+from sim.profile import load_sim_profile
+from sim.scene import load_scene, scene_names
+
+EPISODES = 3
+
+
+class _TimedExpert:
+    """The expert, with the wall time and candidate count of each decision recorded."""
+
+    def __init__(self, expert: ExpertPolicy) -> None:
+        self._expert = expert
+        self.name = expert.name
+        self.needs_image = expert.needs_image
+        self.decision_ms: list[float] = []
+        self.candidates: list[int] = []
+
+    def propose(self, observation: Observation) -> Waypoint:
+        start_ns = time.perf_counter_ns()
+        waypoint = self._expert.propose(observation)
+        self.decision_ms.append((time.perf_counter_ns() - start_ns) / 1e6)
+        scores = self._expert.last_scores
+        self.candidates.append(0 if scores is None else len(scores.total))
+        return waypoint
+
+
+def run() -> dict[str, float]:
+    """``fmm_field_s``, ``expert_decision_ms`` (median) and ``candidates`` (median)."""
+    profile = load_sim_profile()
+    (name,) = scene_names("novel")
+    scene = load_scene(name)
+    episodes = draw_episodes(profile, [name], EPISODES, seed=0)
+    expert = make_sim_policy("expert", profile, scene)
+    if not isinstance(expert, ExpertPolicy):
+        raise TypeError("the expert policy is not an ExpertPolicy")
+    grid = expert.maps.planning_grid
+    field_s = []
+    for episode in episodes:
+        start_s = time.perf_counter()
+        geodesic_distance(grid, episode.goal_m)
+        field_s.append(time.perf_counter() - start_s)
+    timed = _TimedExpert(expert)
+    for episode in episodes:
+        run_episode(profile, scene, episode.start_m, episode.goal_m, timed, episode.start_yaw_rad)
+    return {
+        "fmm_field_s": statistics.median(field_s),
+        "expert_decision_ms": statistics.median(timed.decision_ms),
+        "candidates": float(statistics.median(timed.candidates)),
+        "decisions": float(len(timed.decision_ms)),
+    }

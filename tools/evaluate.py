@@ -1,0 +1,202 @@
+"""``python -m tools.evaluate``: fly a policy on seeded episodes and report the paper's table.
+
+Episodes are spread over the scenes of the set, flown through the one navigation loop
+in parallel worker processes, and appended to ``PATH.episodes.jsonl`` as they finish,
+so an interrupted evaluation resumes where it stopped when run again with the same
+arguments. Each episode's time limit is the profile's ``timeout_s`` or three times its
+geodesic length at the maximum speed, whichever is longer. No episode is filtered out:
+the rates are unfiltered.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from flight.config import ConfigError
+from sim.episode import run_episode
+from sim.episodes import Episode, draw_episodes
+from sim.policies import SIM_POLICY_NAMES, make_sim_policy
+from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
+from sim.scene import Scene, load_scene, scene_names
+from tools.eval_report import format_table, summarise
+
+_worker_profile: SimProfile | None = None
+_worker_scenes: dict[str, Scene] = {}
+
+
+def fly_episode(
+    profile: SimProfile, scene: Scene, episode: Episode, policy_name: str
+) -> dict[str, Any]:
+    """Fly one episode; its definition and outcome as one record."""
+    navigation = profile.navigation
+    limit_s = max(navigation.timeout_s, 3.0 * episode.geodesic_m / navigation.limits.max_speed_mps)
+    profile = dataclasses.replace(
+        profile, navigation=dataclasses.replace(navigation, timeout_s=limit_s)
+    )
+    policy = make_sim_policy(policy_name, profile, scene, seed=episode.seed + episode.index)
+    outcome, _ = run_episode(
+        profile, scene, episode.start_m, episode.goal_m, policy, episode.start_yaw_rad
+    )
+    return {
+        **dataclasses.asdict(episode),
+        **outcome.to_dict(),
+        "scene": episode.scene,
+        "start": list(episode.start_m),
+        "goal": list(episode.goal_m),
+    }
+
+
+def _init_worker(config: str) -> None:
+    global _worker_profile
+    _worker_profile = load_sim_profile(config)
+
+
+def _work(task: tuple[dict[str, Any], str]) -> dict[str, Any]:
+    if _worker_profile is None:
+        raise RuntimeError("worker used before initialisation")
+    fields, policy_name = task
+    episode = Episode(
+        **{**fields, "start_m": tuple(fields["start_m"]), "goal_m": tuple(fields["goal_m"])}
+    )
+    if episode.scene not in _worker_scenes:
+        _worker_scenes[episode.scene] = load_scene(episode.scene)
+    return fly_episode(_worker_profile, _worker_scenes[episode.scene], episode, policy_name)
+
+
+def _key(record: dict[str, Any]) -> tuple[str, int, int]:
+    return (str(record["scene"]), int(record["seed"]), int(record["index"]))
+
+
+def _progress(done: int, total: int, successes: int, started_s: float, fresh: int) -> None:
+    elapsed_s = time.monotonic() - started_s
+    eta_s = elapsed_s / fresh * (total - done) if fresh else float("nan")
+    bar = "#" * (30 * done // total) + "." * (30 - 30 * done // total)
+    print(
+        f"\r[{bar}] {done}/{total} success {100 * successes / max(done, 1):5.1f}% "
+        f"elapsed {elapsed_s:5.0f} s eta {eta_s:5.0f} s",
+        end="",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def evaluate(
+    policy_name: str,
+    scenes: Sequence[str],
+    count: int,
+    seed: int,
+    workers: int,
+    results_path: Path,
+    config: Path = DEFAULT_PROFILE,
+) -> dict[str, Any]:
+    """Run (or resume) an evaluation and return its report."""
+    profile = load_sim_profile(config)
+    episodes = draw_episodes(profile, scenes, count, seed)
+    results_path.parent.mkdir(parents=True, exist_ok=True)
+    wanted = {_key(dataclasses.asdict(e)) for e in episodes}
+    records = [
+        r for r in _read_jsonl(results_path) if _key(r) in wanted and r.get("policy") == policy_name
+    ]
+    done = {_key(r) for r in records}
+    todo = [
+        (dataclasses.asdict(e), policy_name)
+        for e in episodes
+        if _key(dataclasses.asdict(e)) not in done
+    ]
+    started_s = time.monotonic()
+    successes = sum(bool(r["success"]) for r in records)
+    _progress(len(records), len(episodes), successes, started_s, 0)
+    with (
+        results_path.open("a") as sink,
+        multiprocessing.get_context("spawn").Pool(
+            workers, initializer=_init_worker, initargs=(str(config),)
+        ) as pool,
+    ):
+        for fresh, record in enumerate(pool.imap_unordered(_work, todo), start=1):
+            sink.write(json.dumps(record) + "\n")
+            sink.flush()
+            records.append(record)
+            successes += bool(record["success"])
+            _progress(len(records), len(episodes), successes, started_s, fresh)
+    print(file=sys.stderr)
+    records.sort(key=_key)
+    return summarise(policy_name, records)
+
+
+def _read_jsonl(path: Path) -> Iterable[dict[str, Any]]:
+    if not path.exists():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue  # a line cut short by an interruption
+    return rows
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """Command-line arguments of ``tools.evaluate``."""
+    parser = argparse.ArgumentParser(
+        prog="python -m tools.evaluate",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--policy", default="expert", choices=SIM_POLICY_NAMES)
+    parser.add_argument(
+        "--scenes",
+        nargs="+",
+        default=["novel"],
+        help="scene sets (train, novel), scene names or YAML paths",
+    )
+    parser.add_argument("--episodes", type=int, default=200, help="episodes in all")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--config", type=Path, default=DEFAULT_PROFILE)
+    parser.add_argument(
+        "--json",
+        type=Path,
+        metavar="PATH",
+        help="write the report here (default runs/eval-POLICY-SCENES.json)",
+    )
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the evaluation; exit 2 on bad input."""
+    args = parse_args(argv)
+    if args.episodes < 1 or args.workers < 1:
+        print("error: --episodes and --workers must be at least 1", file=sys.stderr)
+        return 2
+    try:
+        scenes = [name for token in args.scenes for name in scene_names(token)]
+        out = args.json or Path("runs") / f"eval-{args.policy}-{'-'.join(args.scenes)}.json"
+        report = evaluate(
+            args.policy,
+            scenes,
+            args.episodes,
+            args.seed,
+            args.workers,
+            out.with_suffix(".episodes.jsonl"),
+            args.config,
+        )
+    except (ConfigError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(format_table(report))
+    out.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"report written to {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
