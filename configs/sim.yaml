@@ -19,14 +19,15 @@ navigation:
   after_arrival: hover
   hover_after_s: 1.0
   land_duration_s: 3.0
+  segment_end: rest      # rest (safe stop at every waypoint) or free
   limits:
     max_speed_mps: 1.0
     max_accel_mps2: 2.0
     max_yaw_rate_radps: 1.5
     min_duration_s: 0.5
   view_cone:
-    horizontal_fov_deg: 80.0
-    vertical_fov_deg: 80.0
+    horizontal_fov_deg: 88.0
+    vertical_fov_deg: 88.0
     min_range_m: 0.3
     max_range_m: 1.5
     camera_pitch_deg: 0.0
@@ -36,7 +37,7 @@ expert:                  # the privileged expert (planning/expert.py); REFERENCE
   progress_weight: 1.0   # l2
   heading_weight: 0.2    # l3
   cutoff_m: 0.4          # d_cutoff
-  min_clearance_m: 0.05
+  min_clearance_m: 0.15
   lookahead_m: [0.5, 0.9, 1.3]
   samples_per_anchor: 48
   sample_spread_m: 0.25

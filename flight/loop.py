@@ -43,6 +43,10 @@ class NavigationConfig:
         land_duration_s: duration of the landing after arrival when landing.
         limits: speed, acceleration and yaw-rate limits for the planned segments.
         view_cone: the camera frustum waypoints are clipped into.
+        segment_end: how each segment ends at its waypoint: ``rest`` (the firmware's
+            go_to: every plan is a safe stop if no new decision comes) or ``free``
+            (natural end conditions; faster, but it overshoots when the waypoint lies
+            behind the current motion).
     """
 
     limits: MotionLimits
@@ -54,6 +58,12 @@ class NavigationConfig:
     after_arrival: Literal["hover", "land"] = "hover"
     hover_after_s: float = 1.0
     land_duration_s: float = 3.0
+    segment_end: Literal["rest", "free"] = "rest"
+
+    @property
+    def end_condition(self) -> EndCondition:
+        """The :class:`EndCondition` of ``segment_end``."""
+        return EndCondition(self.segment_end)
 
     def __post_init__(self) -> None:
         for name in ("setpoint_rate_hz", "replan_period_s", "goal_tolerance_m", "timeout_s"):
@@ -189,6 +199,7 @@ class NavigationLoop:
             yaw_rate_radps=float(state.body_rates_radps[2]),
             state=state,
             goal_world_m=goal,
+            plan_start=start,
         )
         proposed = self._policy.propose(observation)
         clip = clip_waypoint(proposed, self._config.view_cone)
@@ -197,7 +208,7 @@ class NavigationLoop:
             yaw_rad + clip.waypoint.yaw_rad,
         )
         near_goal = np.linalg.norm(target[:3] - goal) <= self._config.goal_tolerance_m
-        end = EndCondition.REST if near_goal else EndCondition.FREE
+        end = EndCondition.REST if near_goal else self._config.end_condition
         duration_s = segment_duration_s(start, target, self._config.limits, end)
         return Decision(
             stamp_s=now_s,

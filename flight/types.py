@@ -156,6 +156,7 @@ class Observation:
         yaw_rate_radps: vehicle yaw rate.
         state: the full state estimate, world frame (for privileged policies).
         goal_world_m: the goal in the world frame (for privileged policies).
+        plan_start: the setpoint state the next segment will be planned from.
     """
 
     stamp_s: float
@@ -165,6 +166,7 @@ class Observation:
     yaw_rate_radps: float
     state: VehicleState
     goal_world_m: FloatArray
+    plan_start: FlatState
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,8 @@ from the current state with the batched min-snap and scored with
   descent of the geodesic field.
 
 Candidates whose trajectory comes closer to an obstacle than ``min_clearance_m`` are
-infeasible; the lowest-cost feasible candidate wins (the most clear one if none is).
+infeasible; the lowest-cost feasible candidate wins. Staying put (braking to the current
+position) is always a candidate; if nothing is feasible the clearest candidate wins.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ class ExpertConfig:
     progress_weight: float = 1.0
     heading_weight: float = 0.2
     cutoff_m: float = 0.4
-    min_clearance_m: float = 0.05
+    min_clearance_m: float = 0.15
     lookahead_m: tuple[float, ...] = (0.5, 0.9, 1.3)
     samples_per_anchor: int = 48
     sample_spread_m: float = 0.25
@@ -95,6 +96,7 @@ class CandidateScores:
     obstacle_cost: np.ndarray
     progress_cost: np.ndarray
     heading_cost: np.ndarray
+    min_clearance_m: np.ndarray
     feasible: np.ndarray
     total: np.ndarray
 
@@ -112,8 +114,10 @@ class ExpertPolicy:
         view_cone: ViewCone,
         config: ExpertConfig,
         seed: int = 0,
+        end: EndCondition = EndCondition.REST,
     ) -> None:
         self._maps = maps
+        self._end = end
         self._limits = limits
         self._cone = view_cone
         self._config = config
@@ -143,23 +147,21 @@ class ExpertPolicy:
             bearing = float(wrap_angle(np.arctan2(toward[1], toward[0]) - yaw_rad))
             self.last_scores = None
             return Waypoint(np.zeros(3), bearing)
-        start = FlatState(
-            position,
-            state.velocity_mps,
-            np.zeros(3),
-            np.zeros(3),
-            yaw_rad,
-            float(state.body_rates_radps[2]),
-        )
+        start = observation.plan_start
         targets = candidates[visible]
         headings = self._target_headings(field, position, targets)
-        scores = self.score(start, np.column_stack([targets, headings]), field)
+        # Staying put (braking to the current position, turning toward the path) is
+        # always a candidate: the choice when nothing ahead is feasible.
+        toward = anchors[0] - position
+        stay = np.append(position, np.arctan2(toward[1], toward[0]))
+        targets = np.vstack([np.column_stack([targets, headings]), stay])
+        scores = self.score(start, targets, field)
         self.last_scores = scores
         feasible_total = np.where(scores.feasible, scores.total, np.inf)
         best = (
             int(np.argmin(feasible_total))
             if scores.feasible.any()
-            else int(np.argmin(scores.obstacle_cost))
+            else int(np.argmax(scores.min_clearance_m))
         )
         chosen = scores.targets[best]
         offset = world_to_heading(chosen[:3] - position, yaw_rad)
@@ -168,8 +170,8 @@ class ExpertPolicy:
     def score(self, start: FlatState, targets: np.ndarray, field: ScalarField) -> CandidateScores:
         """Plan and score candidate targets ``[x, y, z, yaw]`` (N, 4), world frame."""
         config = self._config
-        durations = segment_durations_s(start, targets, self._limits, EndCondition.FREE)
-        coeffs = plan_segments(start, targets, durations, EndCondition.FREE)
+        durations = segment_durations_s(start, targets, self._limits, self._end)
+        coeffs = plan_segments(start, targets, durations, self._end)
         basis = derivative_basis(durations[:, None] * self._unit_times[None, :], 0)  # (N, K, 8)
         samples = np.einsum("nkc,nac->nka", basis, coeffs)  # (N, K, 4)
         points = samples[..., :3].reshape(-1, 3)
@@ -193,6 +195,7 @@ class ExpertPolicy:
             obstacle_cost=obstacle_cost,
             progress_cost=progress_cost,
             heading_cost=heading_cost,
+            min_clearance_m=clearance.min(axis=1),
             feasible=clearance.min(axis=1) >= config.min_clearance_m,
             total=total,
         )

@@ -43,7 +43,7 @@ END_MARGIN_M = 0.3  # over and under ends keep this clearance (they stand near f
 STRADDLE_DIRECTIONS = 12
 GOALS_PER_START = 40
 ATTEMPTS_PER_EPISODE = 40
-SAMPLER_VERSION = 1  # bump when sampling changes, to invalidate cached episodes
+SAMPLER_VERSION = 3  # bump when sampling changes, to invalidate cached episodes
 
 
 @dataclass(frozen=True)

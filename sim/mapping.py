@@ -2,32 +2,38 @@
 
 Method (ray casting, so boxes, cylinders, meshes and URDF assets all work):
 
-1. Three families of parallel rays, along z (on a lattice of ``VERTICAL_SUPERSAMPLING``
-   rays per voxel edge in x and y), along x and along y (``HORIZONTAL_SUPERSAMPLING``
-   per voxel edge across them), each cast from both ends over the whole extent of the
-   loaded bodies (their bounding boxes), so that every ray starts outside every finite
-   body. ``rayTestBatch`` with ``reportHitNumber = 0, 1, 2, ...`` enumerates every
-   surface a ray crosses, coincident ones included.
+1. Three families of parallel rays, along z (``VERTICAL_SUPERSAMPLING`` rays per voxel
+   edge in x and in y), along x and along y (``HORIZONTAL_SUPERSAMPLING`` per voxel edge
+   across them), each cast from both ends over the whole extent of the loaded bodies
+   (their bounding boxes), so that every ray starts outside every finite body.
+   ``rayTestBatch`` with ``reportHitNumber = 0, 1, 2, ...`` enumerates every surface a
+   ray crosses, coincident ones included (a box standing on another, or on the floor).
 2. Bullet reports a convex shape (box, cylinder, sphere, convex mesh) only where a ray
    enters it, a concave triangle mesh at every crossing. So per ray and body link: if
-   the crossings seen from both ends are the same set, the link is a triangle mesh and
-   consecutive crossings pair up into solid intervals (even-odd); otherwise each entry
-   seen from the far end is an interval's upper end and each entry seen from the near
-   end a lower one. A link whose counts differ (a ray grazing an edge) is dropped for
-   that ray, unless the ray starts at a plane (below), where the missing ends are there.
-3. A voxel is occupied when a solid interval of a ray through its cross-section overlaps
-   it by more than ``SURFACE_TOLERANCE_M`` (max-pooled over the supersampled rays, OR-ed
-   over the families). So thin slabs are never lost along a ray. Across the rays, any
-   obstacle at least ``resolution_m / VERTICAL_SUPERSAMPLING`` wide in x and in y is
-   caught by the vertical rays, a plate thinner than that in x or y by the horizontal
-   rays when it spans ``resolution_m`` in its other two axes, and any vertical pole of
-   radius above 0.293 ``resolution_m`` (1.5 cm at 5 cm voxels) by one of the families:
-   the horizontal rays run at a quarter voxel (a subset of the vertical lattice), which
-   covers the spots between the vertical rays.
-4. Planes (``GEOM_PLANE``, the floor) are half-spaces: a voxel is occupied when its
+   the crossings seen from both ends are the same set, the link is a triangle mesh;
+   otherwise each entry seen from the far end is the upper end of a solid interval and
+   each entry seen from the near end a lower end (a link whose counts differ, a ray
+   grazing an edge, is dropped for that ray, unless the ray starts at a plane, below,
+   where the missing ends are).
+3. A voxel is occupied when a convex solid interval of a ray through its cross-section
+   overlaps it by more than ``SURFACE_TOLERANCE_M`` (max-pooled over the supersampled
+   rays, OR-ed over the families), so slabs are never lost however thin. Across the
+   rays: any obstacle at least ``resolution_m / VERTICAL_SUPERSAMPLING`` wide in x and in
+   y is caught by the vertical rays; a plate thinner than that in x or y by the
+   horizontal rays when it spans ``resolution_m`` in its other two axes; and any vertical
+   pole of radius above 0.293 ``resolution_m`` (1.5 cm at 5 cm voxels) by one family or
+   another, since the horizontal rays run a quarter voxel in, on a subset of the
+   vertical lattice, and so cover the spots between vertical rays.
+4. Triangle meshes: every voxel holding a crossing is occupied (the surface itself), and
+   a voxel counts as inside a mesh when the even-odd pairing of crossings says so along
+   all three families: a closed mesh is filled, an open one (no inside) is not.
+5. Planes (``GEOM_PLANE``, the floor) are half-spaces: a voxel is occupied when its
    centre lies on or below one (the floor at z = 0 fills the voxels centred at z <= 0
    only). Rays ignore their hits, start ``CAP_OFFSET_M`` above a plane across them, and
    are not cast where they run inside one.
+
+Cost: about 2 s for a 10 m x 8 m x 2.7 m room at 5 cm on two cores, almost all of it in
+Bullet (``tools/bench_maps.py``).
 """
 
 from __future__ import annotations
@@ -86,7 +92,7 @@ class _Family:
         return (first, second)
 
 
-FAMILIES = (
+_FAMILIES = (
     _Family(axis=2, supersampling=VERTICAL_SUPERSAMPLING, offset=0.5),
     _Family(axis=0, supersampling=HORIZONTAL_SUPERSAMPLING, offset=0.25),
     _Family(axis=1, supersampling=HORIZONTAL_SUPERSAMPLING, offset=0.25),
@@ -163,7 +169,7 @@ def occupancy_from_world(
     origin = lower + 0.5 * resolution_m
     occupied = _half_spaces(planes, origin, resolution_m, shape)
     mesh_inside = np.ones_like(occupied)
-    for family in FAMILIES:
+    for family in _FAMILIES:
         extent = _ray_extent(family.axis, lower, grid_upper, body_lower, body_upper, planes)
         view = _ray_family(client, family, lower, shape, resolution_m, extent, filters)
         occupied |= view.solid
@@ -339,9 +345,10 @@ def _ray_family(
             in_grid = (cell >= 0) & (cell < cells)
             filled[crossings.ray[in_grid], cell[in_grid]] = True
     solid.reshape(-1, cells)[cast] = filled
-    mesh_inside.reshape(-1, cells)[cast] = _fill(
-        ends.mesh_upper, ends.mesh_lower, len(cast), cells, lower_face_m, resolution_m
-    )
+    if len(ends.mesh_upper.ray):
+        mesh_inside.reshape(-1, cells)[cast] = _fill(
+            ends.mesh_upper, ends.mesh_lower, len(cast), cells, lower_face_m, resolution_m
+        )
     return _FamilyView(_pool(solid, family), _pool(mesh_inside, family))
 
 
@@ -384,9 +391,9 @@ def _in_any_half_space(points_m: FloatArray, planes: list[_Plane]) -> np.ndarray
 
 def _all_hits(client: int, starts_m: FloatArray, ends_m: FloatArray, filters: _HitFilter) -> _Hits:
     """Every surface each ray crosses (hit fractions in ``coordinate_m``), less the filtered."""
-    rays: list[IntArray] = []
-    keys: list[IntArray] = []
-    fractions: list[FloatArray] = []
+    rays: list[IntArray] = [np.zeros(0, np.int64)]
+    keys: list[IntArray] = [np.zeros(0, np.int64)]
+    fractions: list[FloatArray] = [np.zeros(0)]
     active = np.arange(len(starts_m))
     hit_number = 0
     while len(active):

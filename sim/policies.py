@@ -22,7 +22,14 @@ def make_sim_policy(name: str, profile: SimProfile, scene: Scene, seed: int = 0)
     if name == "expert":
         maps, _ = expert_maps(scene, load_vehicle(profile.vehicle).body_radius_m)
         navigation = profile.navigation
-        return ExpertPolicy(maps, navigation.limits, navigation.view_cone, profile.expert, seed)
+        return ExpertPolicy(
+            maps,
+            navigation.limits,
+            navigation.view_cone,
+            profile.expert,
+            seed,
+            navigation.end_condition,
+        )
     if name in POLICY_NAMES:
         return make_policy(name, profile.direct_max_step_m)
     raise ValueError(f"unknown policy {name!r}; allowed: {', '.join(SIM_POLICY_NAMES)}")

@@ -78,7 +78,7 @@ def test_shipped_profile_and_scenes_load() -> None:
 
 def test_view_cone_wider_than_the_camera_is_refused(tmp_path: Path) -> None:
     text = DEFAULT_PROFILE.read_text().replace(
-        "    horizontal_fov_deg: 80.0", "    horizontal_fov_deg: 120.0"
+        "    horizontal_fov_deg: 88.0", "    horizontal_fov_deg: 120.0"
     )
     with pytest.raises(ConfigError, match=r"must not exceed camera\.horizontal_fov_deg"):
         load_sim_profile(write(tmp_path, text))

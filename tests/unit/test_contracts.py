@@ -14,7 +14,7 @@ import pytest
 from flight.interfaces import Camera, Clock, Policy, PoseSource, Telemetry, Vehicle
 from flight.pacing import WallClock
 from flight.policies import DirectPolicy
-from flight.types import Frame, FullStateSetpoint, Observation, Pose, VehicleState
+from flight.types import FlatState, Frame, FullStateSetpoint, Observation, Pose, VehicleState
 from sim.backends import LockstepClock
 from sim.profile import load_sim_profile
 from sim.scene import load_scene
@@ -133,6 +133,7 @@ def test_policy_proposes_a_finite_waypoint(policy: Policy, world: SimWorld) -> N
         yaw_rate_radps=0.0,
         state=state,
         goal_world_m=state.position_m + np.array([2.0, 1.0, 0.0]),
+        plan_start=FlatState.at_rest(state.position_m),
     )
     waypoint = policy.propose(observation)
     assert np.all(np.isfinite(waypoint.as_array()))

@@ -149,6 +149,11 @@ def test_only_the_floor_fills_an_empty_world() -> None:
     assert not empty.occupied[:, :, 2:].any()
 
 
+def test_bounds_under_the_floor_are_all_occupied(world: tuple[int, int]) -> None:
+    under = occupancy_from_world(world[0], (0.0, 0.0, -0.5), (1.0, 1.0, -0.1), 0.1)
+    assert under.occupied.all()
+
+
 @pytest.mark.parametrize(
     ("lower", "upper", "resolution", "message"),
     [
