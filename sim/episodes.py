@@ -25,7 +25,7 @@ import numpy as np
 
 from planning.astar import NoPathError, astar, path_length_m
 from planning.expert import ExpertMaps
-from planning.fields import ScalarField, geodesic_distance
+from planning.fields import geodesic_distance
 from planning.occupancy import OccupancyGrid
 from sim.maps import CACHE_DIR, expert_maps
 from sim.profile import SimProfile
@@ -43,7 +43,7 @@ END_MARGIN_M = 0.3  # over and under ends keep this clearance (they stand near f
 STRADDLE_DIRECTIONS = 12
 GOALS_PER_START = 40
 ATTEMPTS_PER_EPISODE = 40
-SAMPLER_VERSION = 3  # bump when sampling changes, to invalidate cached episodes
+SAMPLER_VERSION = 4  # bump when sampling changes, to invalidate cached episodes
 
 
 @dataclass(frozen=True)
@@ -215,7 +215,11 @@ class _Sampler:
             pair = self._straddle(np.asarray(low), np.asarray(high), z_low, z_high)
             if pair is None:
                 return None
-            return self._path_if(target, *pair, heuristic=None)
+            try:
+                path = astar(self._maps.planning_grid, *pair)
+            except NoPathError:
+                return None
+            return self._labelled(target, path)
         starts = self._corridor_points if target == "corner" else self._points
         start = starts[self._rng.integers(len(starts))]
         goals = self._points[self._rng.integers(len(self._points), size=GOALS_PER_START)]
@@ -236,10 +240,14 @@ class _Sampler:
             return None
         field = geodesic_distance(self._maps.planning_grid, start)
         for goal in goals:
-            found = self._path_if(target, goal, start, heuristic=field)
+            try:
+                # From the goal down the start's field: A* with an exact heuristic.
+                path = astar(self._maps.planning_grid, goal, start, heuristic=field)[::-1]
+            except NoPathError:
+                continue
+            found = self._labelled(target, path)
             if found is not None:
-                category, path = found
-                return category, path[::-1]
+                return found
         return None
 
     def _straddle(
@@ -273,13 +281,7 @@ class _Sampler:
         kinds = {room.name: room.kind for room in self._scene.rooms}
         return all(kinds.get(name) == "corridor" for name in names if name is not None)
 
-    def _path_if(
-        self, target: str, start: np.ndarray, goal: np.ndarray, heuristic: ScalarField | None
-    ) -> tuple[str, np.ndarray] | None:
-        try:
-            path = astar(self._maps.planning_grid, start, goal, heuristic=heuristic)
-        except NoPathError:
-            return None
+    def _labelled(self, target: str, path: np.ndarray) -> tuple[str, np.ndarray] | None:
         category = classify(self._raw, self._maps.planning_grid, self._scene, path)
         return (target, path) if category == target else None
 

@@ -1,0 +1,112 @@
+"""Episodes and the expert in a small scene with one obstacle of each category."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from planning.astar import astar
+from planning.fields import geodesic_distance
+from sim.episodes import CATEGORIES, Episode, classify, sample_episodes
+from sim.maps import expert_maps
+from sim.profile import load_sim_profile
+from sim.scene import load_scene
+from tools.evaluate import fly_episode
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENE = str(ROOT / "tests" / "data" / "four_cases.yaml")
+REPORT_KEYS = {
+    "policy",
+    "episodes",
+    "success_rate",
+    "collision_rate",
+    "timeout_rate",
+    "ci95",
+    "by_category",
+    "by_scene",
+    "episodes_detail",
+}
+DETAIL_KEYS = {"scene", "seed", "category", "start", "goal", "success", "collided", "time_s"}
+
+
+@pytest.fixture(scope="module")
+def drawn() -> list[Episode]:
+    scene = load_scene(SCENE)
+    maps, raw = expert_maps(scene, 0.07)
+    return sample_episodes(scene, maps, raw, 8, seed=3)
+
+
+def test_the_same_seed_draws_the_same_episodes(drawn: list[Episode]) -> None:
+    scene = load_scene(SCENE)
+    maps, raw = expert_maps(scene, 0.07)
+    assert sample_episodes(scene, maps, raw, 8, seed=3) == drawn
+    assert sample_episodes(scene, maps, raw, 4, seed=4) != drawn[:4]
+
+
+def test_every_category_is_drawn_and_holds_for_the_geometry(drawn: list[Episode]) -> None:
+    assert Counter(e.category for e in drawn) == dict.fromkeys(CATEGORIES, 2)
+    scene = load_scene(SCENE)
+    maps, raw = expert_maps(scene, 0.07)
+    for episode in drawn:
+        start, goal = np.array(episode.start_m), np.array(episode.goal_m)
+        # The geodesic path as the sampler finds it (ties between equal paths matter).
+        if episode.category in ("over", "under"):
+            path = astar(maps.planning_grid, start, goal)
+        else:
+            field = geodesic_distance(maps.planning_grid, start)
+            path = astar(maps.planning_grid, goal, start, heuristic=field)[::-1]
+        assert classify(raw, maps.planning_grid, scene, path) == episode.category
+        ends_z = path[[0, -1], 2]
+        if episode.category == "over":
+            assert path[:, 2].max() > ends_z.max() + 0.25
+        if episode.category == "under":
+            assert path[:, 2].min() < ends_z.min() - 0.15
+        if episode.category == "doorway":
+            assert scene.room_of(start) != scene.room_of(goal)
+
+
+@pytest.mark.parametrize("category", CATEGORIES)
+def test_the_expert_flies_each_category(drawn: list[Episode], category: str) -> None:
+    episode = next(e for e in drawn if e.category == category)
+    record = fly_episode(load_sim_profile(), load_scene(SCENE), episode, "expert")
+    assert record["success"], record
+    assert record["min_clearance_m"] > 0.05
+
+
+def test_evaluate_writes_the_table_as_json(tmp_path: Path) -> None:
+    out = tmp_path / "report.json"
+    command = [
+        sys.executable,
+        "-m",
+        "tools.evaluate",
+        "--policy",
+        "expert",
+        "--scenes",
+        SCENE,
+        "--episodes",
+        "4",
+        "--seed",
+        "3",
+        "--workers",
+        "2",
+        "--json",
+        str(out),
+    ]
+    completed = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert completed.returncode == 0, completed.stderr
+    report = json.loads(out.read_text())
+    assert set(report) >= REPORT_KEYS
+    assert report["episodes"] == 4 and report["success_rate"] == 1.0
+    assert report["ci95"][0] < 1.0 <= report["ci95"][1]
+    assert set(report["by_category"]) == set(CATEGORIES)
+    assert all(set(row) >= DETAIL_KEYS for row in report["episodes_detail"])
+    assert "success%" in completed.stdout
+    rerun = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0  # resumes: every episode is already in the results file
+    assert json.loads(out.read_text())["episodes_detail"] == report["episodes_detail"]

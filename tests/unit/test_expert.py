@@ -1,0 +1,117 @@
+"""The expert's cost terms and choice, on a hand-made map with one wall."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flight.types import FlatState, Observation, VehicleState
+from planning.expert import ExpertConfig, ExpertMaps, ExpertPolicy
+from planning.fields import GoalFieldCache, signed_distance
+from planning.minsnap import MotionLimits
+from planning.occupancy import OccupancyGrid
+from planning.view_cone import ViewCone, in_view
+
+RESOLUTION_M = 0.05
+RADIUS_M = 0.07
+LIMITS = MotionLimits(1.0, 2.0, 1.5, 0.5)
+CONE = ViewCone(88.0, 88.0, 0.3, 1.5, 0.0, 90.0)
+GOAL = np.array([3.5, 1.0, 1.0])
+START = np.array([0.5, 1.0, 1.0])
+
+
+@pytest.fixture(scope="module")
+def maps() -> ExpertMaps:
+    """A 4 m x 4 m x 2 m box with a wall at x = 2 m from y = 0 to y = 2.5 m."""
+    shape = (80, 80, 40)
+    occupied = np.zeros(shape, dtype=bool)
+    occupied[:, :, 0] = True  # floor
+    x = np.arange(shape[0]) * RESOLUTION_M
+    y = np.arange(shape[1]) * RESOLUTION_M
+    wall_x = (x >= 1.95) & (x <= 2.05)
+    wall_y = y <= 2.5
+    occupied[np.ix_(wall_x, wall_y, np.ones(shape[2], bool))] = True
+    raw = OccupancyGrid(np.zeros(3), RESOLUTION_M, occupied)
+    planning = raw.inflated(RADIUS_M)
+    return ExpertMaps(planning, signed_distance(raw), GoalFieldCache(planning), RADIUS_M)
+
+
+def expert(maps: ExpertMaps) -> ExpertPolicy:
+    return ExpertPolicy(maps, LIMITS, CONE, ExpertConfig(), seed=1)
+
+
+def test_obstacle_cost_grows_inside_the_cutoff(maps: ExpertMaps) -> None:
+    field = maps.goal_fields.get(GOAL)
+    start = FlatState.at_rest(np.array([1.2, 1.0, 1.0]))
+    near_wall = [1.65, 1.0, 1.0, 0.0]  # 0.3 m from the wall's face
+    clear = [1.2, 2.0, 1.0, 0.0]
+    scores = expert(maps).score(start, np.array([near_wall, clear]), field)
+    assert scores.obstacle_cost[0] > 0.1
+    assert scores.obstacle_cost[1] == pytest.approx(0.0, abs=1e-9)
+    assert scores.min_clearance_m[0] == pytest.approx(0.3 - RADIUS_M, abs=0.06)
+
+
+def test_progress_cost_rewards_geodesic_progress(maps: ExpertMaps) -> None:
+    field = maps.goal_fields.get(GOAL)
+    start = FlatState.at_rest(START)
+    # Toward the wall's open end is progress; straight at the wall (the Euclidean
+    # direction to the goal) is much less.
+    around = [1.0, 2.0, 1.0, np.pi / 2]
+    straight = [1.5, 1.0, 1.0, 0.0]
+    back = [0.5, 0.3, 1.0, 0.0]
+    scores = expert(maps).score(start, np.array([around, straight, back]), field)
+    assert scores.progress_cost[0] < scores.progress_cost[1] < 0.0 < scores.progress_cost[2]
+
+
+def test_heading_cost_is_lowest_along_the_field(maps: ExpertMaps) -> None:
+    field = maps.goal_fields.get(GOAL)
+    start = FlatState.at_rest(np.array([3.0, 3.2, 1.0]), yaw_rad=-np.pi / 2)
+    # Past the wall's end the geodesic runs down toward the goal (-y).
+    aligned = [3.0, 2.6, 1.0, -np.pi / 2]
+    opposed = [3.0, 2.6, 1.0, np.pi / 2]
+    scores = expert(maps).score(start, np.array([aligned, opposed]), field)
+    assert scores.heading_cost[0] < 0.3 < scores.heading_cost[1]
+
+
+def test_a_trajectory_into_the_wall_is_infeasible(maps: ExpertMaps) -> None:
+    field = maps.goal_fields.get(GOAL)
+    start = FlatState.at_rest(np.array([1.5, 1.0, 1.0]))
+    through = [2.5, 1.0, 1.0, 0.0]
+    scores = expert(maps).score(start, np.array([through]), field)
+    assert not scores.feasible[0]
+
+
+def observe(position: np.ndarray, yaw_rad: float, goal: np.ndarray) -> Observation:
+    quat = np.array([0.0, 0.0, np.sin(yaw_rad / 2), np.cos(yaw_rad / 2)])
+    state = VehicleState(0.0, position, np.zeros(3), quat, np.zeros(3))
+    return Observation(
+        stamp_s=0.0,
+        image=None,
+        goal_heading_m=goal - position,
+        velocity_heading_mps=np.zeros(3),
+        yaw_rate_radps=0.0,
+        state=state,
+        goal_world_m=goal,
+        plan_start=FlatState.at_rest(position, yaw_rad),
+    )
+
+
+def test_the_expert_picks_a_visible_feasible_waypoint_around_the_wall(maps: ExpertMaps) -> None:
+    policy = expert(maps)
+    waypoint = policy.propose(observe(START, np.pi / 4, GOAL))
+    assert policy.last_scores is not None and policy.last_scores.feasible.any()
+    assert in_view(waypoint.position_m[None], CONE)[0]
+    world = START + np.array(
+        [
+            np.cos(np.pi / 4) * waypoint.position_m[0] - np.sin(np.pi / 4) * waypoint.position_m[1],
+            np.sin(np.pi / 4) * waypoint.position_m[0] + np.cos(np.pi / 4) * waypoint.position_m[1],
+            waypoint.position_m[2],
+        ]
+    )
+    assert world[1] > START[1] + 0.2  # heads for the wall's open end, not into it
+
+
+def test_with_the_path_behind_it_turns_in_place(maps: ExpertMaps) -> None:
+    waypoint = expert(maps).propose(observe(START, np.pi, GOAL))
+    assert np.linalg.norm(waypoint.position_m) == 0.0
+    assert abs(waypoint.yaw_rad) > np.pi / 2
