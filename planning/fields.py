@@ -224,8 +224,8 @@ def geodesic_distance(grid: OccupancyGrid, goal_m: object) -> ScalarField:
 
     Occupied voxels, and free voxels that no free path connects to the goal, hold
     ``UNREACHABLE_M`` and are marked invalid (so :meth:`ScalarField.gradient` ignores
-    them). Pass an already inflated grid: the distance is that of the grid's centre-line
-    through free voxels.
+    them). Pass the grid inflated by the vehicle's radius: the free voxels are then where
+    the vehicle's centre may fly, and the distance is that of its shortest way.
 
     Args:
         grid: occupancy, typically inflated by the vehicle's radius.

@@ -141,7 +141,7 @@ class OccupancyGrid:
         return result
 
     def inflated(self, radius_m: float) -> OccupancyGrid:
-        """A copy where every voxel within ``radius_m`` of an occupied voxel is occupied too.
+        """The grid with every voxel within ``radius_m`` of an occupied voxel occupied too.
 
         Distances are between voxel centres (an exact Euclidean distance transform), so a
         single occupied voxel grows into the ball of voxels whose centres lie within

@@ -110,6 +110,37 @@ class _Extent:
 
 
 @dataclass(frozen=True)
+class _Scan:
+    """The loaded geometry: planes, and the bounding boxes of the other links by key."""
+
+    planes: tuple[_Plane, ...]
+    plane_keys: tuple[int, ...]
+    link_keys: IntArray
+    link_lower_m: FloatArray
+    link_upper_m: FloatArray
+
+
+@dataclass(frozen=True)
+class _LinkSpans:
+    """How far along one axis each link reaches: sorted keys, lowest and highest coordinate."""
+
+    keys: IntArray
+    lower_m: FloatArray
+    upper_m: FloatArray
+
+    def of(self, keys: IntArray) -> tuple[FloatArray, FloatArray]:
+        """Lowest and highest coordinates of the given links (an unknown one spans nothing)."""
+        lower = np.full(len(keys), np.inf)
+        upper = np.full(len(keys), -np.inf)
+        if len(self.keys):
+            index = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
+            known = self.keys[index] == keys
+            lower[known] = self.lower_m[index[known]]
+            upper[known] = self.upper_m[index[known]]
+        return lower, upper
+
+
+@dataclass(frozen=True)
 class _HitFilter:
     """Hits to drop: on ignored bodies, and on links holding a plane when on the plane."""
 
@@ -164,27 +195,30 @@ def occupancy_from_world(
     grid_upper = lower + shape * resolution_m
 
     ignore = tuple(sorted(set(ignore_body_ids)))
-    planes, plane_keys, body_lower, body_upper = _scan_bodies(client, set(ignore))
-    filters = _HitFilter(ignore, tuple(sorted(plane_keys)), tuple(planes))
+    scan = _scan_bodies(client, set(ignore))
+    planes = list(scan.planes)
+    filters = _HitFilter(ignore, scan.plane_keys, scan.planes)
+    body_lower = scan.link_lower_m.min(axis=0, initial=np.inf)
+    body_upper = scan.link_upper_m.max(axis=0, initial=-np.inf)
     origin = lower + 0.5 * resolution_m
     occupied = _half_spaces(planes, origin, resolution_m, shape)
     mesh_inside = np.ones_like(occupied)
     for family in _FAMILIES:
         extent = _ray_extent(family.axis, lower, grid_upper, body_lower, body_upper, planes)
-        view = _ray_family(client, family, lower, shape, resolution_m, extent, filters)
+        spans = _LinkSpans(
+            scan.link_keys, scan.link_lower_m[:, family.axis], scan.link_upper_m[:, family.axis]
+        )
+        view = _ray_family(client, family, lower, shape, resolution_m, extent, filters, spans)
         occupied |= view.solid
         mesh_inside &= view.mesh_inside
     return OccupancyGrid(origin, resolution_m, occupied | mesh_inside)
 
 
-def _scan_bodies(
-    client: int, ignore: set[int]
-) -> tuple[list[_Plane], set[int], FloatArray, FloatArray]:
-    """The planes, the keys of links holding planes, and the bounding box of everything else."""
+def _scan_bodies(client: int, ignore: set[int]) -> _Scan:
+    """The planes, and the bounding box of every other link, of the bodies not ignored."""
     planes: list[_Plane] = []
     plane_keys: set[int] = set()
-    body_lower = np.full(3, np.inf)
-    body_upper = np.full(3, -np.inf)
+    boxes: dict[int, np.ndarray] = {}
     for index in range(p.getNumBodies(physicsClientId=client)):
         body = p.getBodyUniqueId(index, physicsClientId=client)
         if body in ignore:
@@ -193,16 +227,18 @@ def _scan_bodies(
             shapes = p.getCollisionShapeData(body, link, physicsClientId=client)
             if not shapes:
                 continue
+            key = body * _LINK_KEY_BASE + link + 1
             link_planes = [shape for shape in shapes if shape[2] == p.GEOM_PLANE]
             if link_planes:
-                plane_keys.add(body * _LINK_KEY_BASE + link + 1)
+                plane_keys.add(key)
                 frame = _link_frame(client, body, link)
                 planes += [_plane_in_world(frame, s[3], s[5], s[6]) for s in link_planes]
             aabb = np.array(p.getAABB(body, link, physicsClientId=client))
             if np.all(np.abs(aabb) < _FINITE_EXTENT_M):
-                body_lower = np.minimum(body_lower, aabb[0])
-                body_upper = np.maximum(body_upper, aabb[1])
-    return planes, plane_keys, body_lower, body_upper
+                boxes[key] = aabb
+    keys = np.array(sorted(boxes), dtype=np.int64)
+    corners = np.array([boxes[key] for key in keys]).reshape(-1, 2, 3)
+    return _Scan(tuple(planes), tuple(sorted(plane_keys)), keys, corners[:, 0], corners[:, 1])
 
 
 Pose = tuple[Sequence[float], Sequence[float]]
@@ -291,6 +327,7 @@ def _ray_family(
     resolution_m: float,
     extent: _Extent,
     filters: _HitFilter,
+    spans: _LinkSpans,
 ) -> _FamilyView:
     """What one family of rays sees (see module docstring)."""
     axis, supersampling = family.axis, family.supersampling
@@ -326,6 +363,7 @@ def _ray_family(
         _Hits(from_far.ray, from_far.key, extent.far_m - from_far.coordinate_m * length_m),
         _Hits(from_near.ray, from_near.key, extent.near_m + from_near.coordinate_m * length_m),
         extent,
+        spans,
     )
     lower_face_m = float(lower_m[axis])
     filled = _fill(
@@ -475,13 +513,17 @@ class _RayIntervals:
     crossing_unpaired: _Ends
 
 
-def _interval_ends(from_far: _Hits, from_near: _Hits, extent: _Extent) -> _RayIntervals:
+def _interval_ends(
+    from_far: _Hits, from_near: _Hits, extent: _Extent, spans: _LinkSpans
+) -> _RayIntervals:
     """Upper and lower ends of the solid intervals along each ray (see module docstring).
 
     Args:
         from_far: crossings seen by the rays cast from the far end, coordinates along them.
         from_near: the same from the near end.
         extent: where the rays run, and which ends a plane stops.
+        spans: how far the links reach along the rays: only a link reaching a capped end
+            can hold a ray's start (a missing end); a grazing ray must not make it one.
     """
     side = np.concatenate([np.zeros(len(from_far.ray), int), np.ones(len(from_near.ray), int)])
     ray = np.concatenate([from_far.ray, from_near.ray])
@@ -494,6 +536,9 @@ def _interval_ends(from_far: _Hits, from_near: _Hits, extent: _Extent) -> _RayIn
     group = group.ravel()
     group_ray = group_codes // len(key_values)
     groups = len(group_codes)
+    group_lower_m, group_upper_m = spans.of(key_values[group_codes % len(key_values)])
+    holds_near = extent.near_capped & (group_lower_m <= extent.near_m)
+    holds_far = extent.far_capped & (group_upper_m >= extent.far_m)
 
     # Drop repeats: a crossing of one group seen twice from the same end.
     order = np.lexsort((coordinate, side, group))
@@ -523,8 +568,8 @@ def _interval_ends(from_far: _Hits, from_near: _Hits, extent: _Extent) -> _RayIn
     # entries missing because the ray started inside (at a plane) are the ray's ends.
     ray_of = group_ray[group]
     excess = far_count - near_count
-    starts_inside_near = (excess > 0) & extent.near_capped
-    starts_inside_far = (excess < 0) & extent.far_capped
+    starts_inside_near = (excess > 0) & holds_near
+    starts_inside_far = (excess < 0) & holds_far
     convex = ~mesh & ((excess == 0) | starts_inside_near | starts_inside_far)
     upper = convex[group] & (side == 0)
     lower = convex[group] & (side == 1)
@@ -546,18 +591,15 @@ def _interval_ends(from_far: _Hits, from_near: _Hits, extent: _Extent) -> _RayIn
     crossing_group = group[crossing]
     rank = np.arange(len(crossing)) - np.searchsorted(crossing_group, crossing_group)
     count = far_count[crossing_group]
-    odd = count % 2 == 1
-    odd_rays = group_ray[mesh & (far_count % 2 == 1)]
-    extra_upper = extra_lower = _NO_ENDS
-    if extent.far_capped:
-        rank = rank + odd  # the ray starts inside: its far end is the first upper end
-        extra_upper = _Ends(odd_rays, np.full(len(odd_rays), extent.far_m))
-        used = np.ones(len(crossing), dtype=bool)
-    elif extent.near_capped:
-        extra_lower = _Ends(odd_rays, np.full(len(odd_rays), extent.near_m))
-        used = np.ones(len(crossing), dtype=bool)
-    else:
-        used = rank < count - odd
+    odd_groups = mesh & (far_count % 2 == 1)
+    from_far_end = odd_groups & holds_far  # the ray starts inside: its far end is an upper end
+    from_near_end = odd_groups & ~holds_far & holds_near
+    rank = rank + from_far_end[crossing_group]
+    used = (rank < count - odd_groups[crossing_group]) | (from_far_end | from_near_end)[
+        crossing_group
+    ]
+    extra_upper = _Ends(group_ray[from_far_end], np.full(int(from_far_end.sum()), extent.far_m))
+    extra_lower = _Ends(group_ray[from_near_end], np.full(int(from_near_end.sum()), extent.near_m))
     mesh_upper = crossing[used & (rank % 2 == 0)]
     mesh_lower = crossing[used & (rank % 2 == 1)]
     unpaired = crossing[~used]

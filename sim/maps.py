@@ -21,7 +21,7 @@ from sim.mapping import occupancy_from_world
 from sim.scene import Scene, build_scene
 
 MAP_RESOLUTION_M = 0.05
-MAP_FORMAT = 1  # bump when the voxelisation changes, to invalidate caches
+MAP_FORMAT = 2  # bump when the voxelisation changes, to invalidate caches
 CACHE_DIR = Path(os.environ.get("CF_NAV_CACHE", Path.home() / ".cache" / "cf-nav")) / "maps"
 
 

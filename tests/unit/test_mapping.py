@@ -149,6 +149,48 @@ def test_only_the_floor_fills_an_empty_world() -> None:
     assert not empty.occupied[:, :, 2:].any()
 
 
+def test_open_meshes_occupy_their_surface_only() -> None:
+    client = p.connect(p.DIRECT)
+    try:
+        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
+        p.createMultiBody(0.0, plane, physicsClientId=client)
+        quads = (
+            [[1.52, 0.5, 0.2], [1.52, 1.5, 0.2], [1.52, 1.5, 1.2], [1.52, 0.5, 1.2]],  # upright
+            [[0.5, 2.0, 1.52], [1.5, 2.0, 1.52], [1.5, 2.8, 1.52], [0.5, 2.8, 1.52]],  # level
+        )
+        for vertices in quads:
+            quad = p.createCollisionShape(
+                p.GEOM_MESH, vertices=vertices, indices=[0, 1, 2, 0, 2, 3], physicsClientId=client
+            )
+            p.createMultiBody(0.0, quad, physicsClientId=client)
+        sheets = occupancy_from_world(client, (0.0, 0.0, -0.1), (3.0, 3.0, 2.0), RES_M)
+    finally:
+        p.disconnect(client)
+    above_floor = sheets.occupied[:, :, FLOOR_LAYERS:]
+    assert above_floor[30, 10:30, 4:24].all()  # x [1.5, 1.55], y [0.5, 1.5], z [0.2, 1.2]
+    assert above_floor[10:30, 40:56, 30].all()  # x [0.5, 1.5], y [2.0, 2.8], z [1.5, 1.55]
+    assert above_floor.sum() == 20 * 20 + 20 * 16
+
+
+def test_rays_grazing_turned_bars_leave_no_phantom_columns() -> None:
+    # Vertical rays that graze a side of a thin turned bar see it from above only; that must
+    # not read as a solid standing on the floor (a ray starting inside it).
+    client = p.connect(p.DIRECT)
+    try:
+        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
+        p.createMultiBody(0.0, plane, physicsClientId=client)
+        rng = np.random.default_rng(0)
+        for _ in range(200):
+            x, y = rng.uniform(0.2, 2.8, 2)
+            half = (rng.uniform(0.005, 0.15), rng.uniform(0.005, 0.02), 0.013)
+            _box(client, (x, y, rng.uniform(1.0, 1.8)), half, yaw=rng.uniform(0.0, np.pi))
+        bars = occupancy_from_world(client, (0.0, 0.0, -0.1), (3.0, 3.0, 2.0), RES_M)
+    finally:
+        p.disconnect(client)
+    assert not bars.occupied[:, :, FLOOR_LAYERS : FLOOR_LAYERS + 19].any()  # z in [0, 0.95]
+    assert bars.occupied[:, :, FLOOR_LAYERS + 20 :].sum() > 200
+
+
 def test_bounds_under_the_floor_are_all_occupied(world: tuple[int, int]) -> None:
     under = occupancy_from_world(world[0], (0.0, 0.0, -0.5), (1.0, 1.0, -0.1), 0.1)
     assert under.occupied.all()
