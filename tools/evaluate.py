@@ -60,13 +60,10 @@ def _init_worker(config: str) -> None:
     _worker_profile = load_sim_profile(config)
 
 
-def _work(task: tuple[dict[str, Any], str]) -> dict[str, Any]:
+def _work(task: tuple[Episode, str]) -> dict[str, Any]:
     if _worker_profile is None:
         raise RuntimeError("worker used before initialisation")
-    fields, policy_name = task
-    episode = Episode(
-        **{**fields, "start_m": tuple(fields["start_m"]), "goal_m": tuple(fields["goal_m"])}
-    )
+    episode, policy_name = task
     if episode.scene not in _worker_scenes:
         _worker_scenes[episode.scene] = load_scene(episode.scene)
     return fly_episode(_worker_profile, _worker_scenes[episode.scene], episode, policy_name)
@@ -107,11 +104,7 @@ def evaluate(
         r for r in _read_jsonl(results_path) if _key(r) in wanted and r.get("policy") == policy_name
     ]
     done = {_key(r) for r in records}
-    todo = [
-        (dataclasses.asdict(e), policy_name)
-        for e in episodes
-        if _key(dataclasses.asdict(e)) not in done
-    ]
+    todo = [(e, policy_name) for e in episodes if _key(dataclasses.asdict(e)) not in done]
     started_s = time.monotonic()
     successes = sum(bool(r["success"]) for r in records)
     _progress(len(records), len(episodes), successes, started_s, 0)
