@@ -25,7 +25,7 @@ import numpy as np
 
 from planning.astar import NoPathError, astar, path_length_m
 from planning.expert import ExpertMaps
-from planning.fields import geodesic_distance
+from planning.fields import UNREACHABLE_M, GoalFieldCache
 from planning.occupancy import OccupancyGrid
 from sim.maps import CACHE_DIR, expert_maps
 from sim.profile import SimProfile
@@ -41,9 +41,11 @@ MIN_SEPARATION_M = 1.5
 WALL_MARGIN_M = 0.35  # starts and goals keep this clearance from every obstacle
 END_MARGIN_M = 0.3  # over and under ends keep this clearance (they stand near furniture)
 STRADDLE_DIRECTIONS = 12
-GOALS_PER_START = 40
+GOALS_PER_START = 200  # one Fast Marching field serves this many goals
 ATTEMPTS_PER_EPISODE = 40
-SAMPLER_VERSION = 4  # bump when sampling changes, to invalidate cached episodes
+REUSE_START_PROBABILITY = 0.5
+FIELD_CACHE_STARTS = 16
+SAMPLER_VERSION = 5  # bump when sampling changes, to invalidate cached episodes
 
 
 @dataclass(frozen=True)
@@ -168,7 +170,8 @@ class _Sampler:
 
     ``over`` and ``under`` pairs straddle a floor box or an overhang (a shelf, or a box
     hanging from the ceiling) at heights its body blocks; ``corner`` and ``doorway`` pairs
-    share one start's Fast Marching field, which makes A* between them cheap.
+    share one start's Fast Marching field, which makes A* between them cheap; starts
+    that gave an episode are drawn again, with new goals, half of the time.
     """
 
     def __init__(
@@ -179,10 +182,16 @@ class _Sampler:
         self._raw = raw
         self._rng = rng
         self._points = _candidate_points(maps, scene)
+        # Fast Marching fields of recent starts, and the starts that gave an episode of
+        # each category: reusing them with new goals saves most of the fields.
+        self._fields = GoalFieldCache(maps.planning_grid, capacity=FIELD_CACHE_STARTS)
+        self._fertile: dict[str, list[np.ndarray]] = {c: [] for c in CATEGORIES}
         corridors = [room for room in scene.rooms if room.kind == "corridor"]
-        in_corridor = np.array(
-            [any(c.contains(tuple(p[:2])) for c in corridors) for p in self._points]
-        )
+        in_corridor = np.zeros(len(self._points), dtype=bool)
+        for corridor in corridors:
+            low, high = np.asarray(corridor.min_xy_m), np.asarray(corridor.max_xy_m)
+            xy = self._points[:, :2]
+            in_corridor |= ((xy >= low) & (xy <= high)).all(axis=1)
         self._corridor_points = self._points[in_corridor] if in_corridor.any() else self._points
         ceiling_m = scene.interior_bounds()[1][2]
         self._floor_boxes = [
@@ -220,8 +229,12 @@ class _Sampler:
             except NoPathError:
                 return None
             return self._labelled(target, path)
-        starts = self._corridor_points if target == "corner" else self._points
-        start = starts[self._rng.integers(len(starts))]
+        fertile = self._fertile[target]
+        if fertile and self._rng.random() < REUSE_START_PROBABILITY:
+            start = fertile[self._rng.integers(len(fertile))]
+        else:
+            starts = self._corridor_points if target == "corner" else self._points
+            start = starts[self._rng.integers(len(starts))]
         goals = self._points[self._rng.integers(len(self._points), size=GOALS_PER_START)]
         distance = np.linalg.norm(goals - start, axis=1)
         start_room = self._scene.room_of(start)
@@ -236,9 +249,12 @@ class _Sampler:
         else:
             other = np.array([room not in (None, start_room) for room in rooms])
             goals = goals[other & (distance >= MIN_SEPARATION_M)]
+        grid = self._maps.planning_grid
+        goals = goals[[not _segment_free(grid, start, goal) for goal in goals]]
         if len(goals) == 0:
             return None
-        field = geodesic_distance(self._maps.planning_grid, start)
+        field = self._fields.get(start)
+        goals = goals[field.sample(goals) < UNREACHABLE_M / 2]
         for goal in goals:
             try:
                 # From the goal down the start's field: A* with an exact heuristic.
@@ -247,6 +263,7 @@ class _Sampler:
                 continue
             found = self._labelled(target, path)
             if found is not None:
+                self._fertile[target].append(start)
                 return found
         return None
 
