@@ -5,8 +5,8 @@ A* on the planning grid, with the start's Fast Marching field as its heuristic):
 
 - ``doorway``: start and goal lie in different rooms and the path goes through a doorway;
 - ``under``: the path passes beneath an obstacle (not the ceiling);
-- ``over``: the path rises above both the start and the goal by ``RISE_M`` over an
-  obstacle below it;
+- ``over``: the path rises above both the start and the goal by ``RISE_M``, and its
+  highest stretch passes over an obstacle;
 - ``corner``: the path stays near the start and goal heights and turns by at least
   ``CORNER_TURN_DEG`` around something in the way.
 
@@ -27,7 +27,7 @@ from planning.astar import NoPathError, astar, path_length_m
 from planning.expert import ExpertMaps
 from planning.fields import UNREACHABLE_M, GoalFieldCache
 from planning.occupancy import OccupancyGrid
-from sim.maps import CACHE_DIR, expert_maps
+from sim.maps import CACHE_DIR, profile_maps
 from sim.profile import SimProfile
 from sim.scene import Scene, load_scene
 from sim.vehicle_params import load_vehicle
@@ -45,7 +45,7 @@ GOALS_PER_START = 200  # one Fast Marching field serves this many goals
 ATTEMPTS_PER_EPISODE = 40
 REUSE_START_PROBABILITY = 0.5
 FIELD_CACHE_STARTS = 16
-SAMPLER_VERSION = 5  # bump when sampling changes, to invalidate cached episodes
+SAMPLER_VERSION = 6  # bump when sampling changes, to invalidate cached episodes
 
 
 @dataclass(frozen=True)
@@ -89,8 +89,9 @@ def classify(
     covered = _covered(raw, path, scene.interior_bounds()[1][2])
     if covered.any() and path[:, 2].min() < min(start[2], goal[2]) - DIP_M:
         return "under"
-    top = int(np.argmax(path[:, 2]))
-    if path[top, 2] > max(start[2], goal[2]) + RISE_M and _obstacle_below(raw, path[top]):
+    top_m = path[:, 2].max()
+    crest = path[path[:, 2] >= top_m - raw.resolution_m]  # the highest stretch of the path
+    if top_m > max(start[2], goal[2]) + RISE_M and any(_obstacle_below(raw, p) for p in crest):
         return "over"
     line_z = np.interp(np.arange(len(path)), [0, len(path) - 1], [start[2], goal[2]])
     level = np.abs(path[:, 2] - line_z).max() < LEVEL_BAND_M
@@ -103,7 +104,8 @@ def draw_episodes(
     profile: SimProfile, scenes: Sequence[str], count: int, seed: int
 ) -> list[Episode]:
     """``count`` episodes spread evenly over ``scenes`` (names or paths), cached on disk."""
-    radius_m = load_vehicle(profile.vehicle).body_radius_m
+    vehicle = load_vehicle(profile.vehicle)
+    settings = f"{SAMPLER_VERSION}:{vehicle.body_radius_m}:{profile.expert.min_clearance_m}"
     episodes: list[Episode] = []
     for index, name in enumerate(scenes):
         share = count // len(scenes) + (1 if index < count % len(scenes) else 0)
@@ -111,12 +113,12 @@ def draw_episodes(
             continue
         scene = load_scene(name)
         scene_seed = seed + 7919 * index
-        key = hashlib.sha256(f"{SAMPLER_VERSION}:{radius_m}:{scene!r}".encode()).hexdigest()[:16]
+        key = hashlib.sha256(f"{settings}:{scene!r}".encode()).hexdigest()[:16]
         path = CACHE_DIR / "episodes" / f"{scene.name}-{key}-{scene_seed}-{share}.json"
         if path.exists():
             drawn = [_episode_from_dict(row) for row in json.loads(path.read_text())]
         else:
-            maps, raw = expert_maps(scene, radius_m)
+            maps, raw = profile_maps(profile, scene)
             drawn = sample_episodes(scene, maps, raw, share, scene_seed)
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps([asdict(e) for e in drawn]))

@@ -18,7 +18,9 @@ from planning.expert import ExpertMaps
 from planning.fields import GoalFieldCache, signed_distance
 from planning.occupancy import OccupancyGrid
 from sim.mapping import occupancy_from_world
+from sim.profile import SimProfile
 from sim.scene import Scene, build_scene
+from sim.vehicle_params import load_vehicle
 
 MAP_RESOLUTION_M = 0.05
 MAP_FORMAT = 2  # bump when the voxelisation changes, to invalidate caches
@@ -42,10 +44,16 @@ def obstacle_grid(scene: Scene, resolution_m: float = MAP_RESOLUTION_M) -> Occup
     return grid
 
 
-def expert_maps(scene: Scene, vehicle_radius_m: float) -> tuple[ExpertMaps, OccupancyGrid]:
-    """The expert's maps of ``scene`` and the raw obstacle grid they come from."""
+def expert_maps(
+    scene: Scene, vehicle_radius_m: float, margin_m: float
+) -> tuple[ExpertMaps, OccupancyGrid]:
+    """The expert's maps of ``scene`` and the raw obstacle grid they come from.
+
+    The planning grid (A* and Fast Marching) is inflated by the vehicle's radius plus
+    ``margin_m``, so the paths the expert follows keep that clearance.
+    """
     raw = obstacle_grid(scene)
-    planning = raw.inflated(vehicle_radius_m)
+    planning = raw.inflated(vehicle_radius_m + margin_m)
     maps = ExpertMaps(
         planning_grid=planning,
         obstacle_distance=signed_distance(raw),
@@ -53,6 +61,12 @@ def expert_maps(scene: Scene, vehicle_radius_m: float) -> tuple[ExpertMaps, Occu
         vehicle_radius_m=vehicle_radius_m,
     )
     return maps, raw
+
+
+def profile_maps(profile: SimProfile, scene: Scene) -> tuple[ExpertMaps, OccupancyGrid]:
+    """:func:`expert_maps` for the vehicle and the expert's clearance of ``profile``."""
+    radius_m = load_vehicle(profile.vehicle).body_radius_m
+    return expert_maps(scene, radius_m, profile.expert.min_clearance_m)
 
 
 def _voxelise(scene: Scene, resolution_m: float) -> OccupancyGrid:

@@ -5,10 +5,9 @@ from __future__ import annotations
 from flight.interfaces import Policy
 from flight.policies import POLICY_NAMES, make_policy
 from planning.expert import ExpertPolicy
-from sim.maps import expert_maps
+from sim.maps import profile_maps
 from sim.profile import SimProfile
 from sim.scene import Scene
-from sim.vehicle_params import load_vehicle
 
 SIM_POLICY_NAMES = (*POLICY_NAMES, "expert")
 
@@ -20,7 +19,7 @@ def make_sim_policy(name: str, profile: SimProfile, scene: Scene, seed: int = 0)
         ValueError: ``name`` is not one of :data:`SIM_POLICY_NAMES`.
     """
     if name == "expert":
-        maps, _ = expert_maps(scene, load_vehicle(profile.vehicle).body_radius_m)
+        maps, _ = profile_maps(profile, scene)
         navigation = profile.navigation
         return ExpertPolicy(
             maps,

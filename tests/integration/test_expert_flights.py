@@ -14,7 +14,7 @@ import pytest
 from planning.astar import astar
 from planning.fields import geodesic_distance
 from sim.episodes import CATEGORIES, Episode, classify, sample_episodes
-from sim.maps import expert_maps
+from sim.maps import profile_maps
 from sim.profile import load_sim_profile
 from sim.scene import load_scene
 from tools.evaluate import fly_episode
@@ -38,13 +38,13 @@ DETAIL_KEYS = {"scene", "seed", "category", "start", "goal", "success", "collide
 @pytest.fixture(scope="module")
 def drawn() -> list[Episode]:
     scene = load_scene(SCENE)
-    maps, raw = expert_maps(scene, 0.07)
+    maps, raw = profile_maps(load_sim_profile(), scene)
     return sample_episodes(scene, maps, raw, 8, seed=3)
 
 
 def test_the_same_seed_draws_the_same_episodes(drawn: list[Episode]) -> None:
     scene = load_scene(SCENE)
-    maps, raw = expert_maps(scene, 0.07)
+    maps, raw = profile_maps(load_sim_profile(), scene)
     assert sample_episodes(scene, maps, raw, 8, seed=3) == drawn
     assert sample_episodes(scene, maps, raw, 4, seed=4) != drawn[:4]
 
@@ -52,7 +52,7 @@ def test_the_same_seed_draws_the_same_episodes(drawn: list[Episode]) -> None:
 def test_every_category_is_drawn_and_holds_for_the_geometry(drawn: list[Episode]) -> None:
     assert Counter(e.category for e in drawn) == dict.fromkeys(CATEGORIES, 2)
     scene = load_scene(SCENE)
-    maps, raw = expert_maps(scene, 0.07)
+    maps, raw = profile_maps(load_sim_profile(), scene)
     for episode in drawn:
         start, goal = np.array(episode.start_m), np.array(episode.goal_m)
         # The geodesic path as the sampler finds it (ties between equal paths matter).
