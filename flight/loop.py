@@ -6,9 +6,10 @@ they differ only in the Vehicle, Camera, Clock and Policy handed to it.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
@@ -23,6 +24,7 @@ from planning.view_cone import ViewCone, clip_waypoint
 
 Outcome = Literal["reached", "collided", "timeout"]
 
+TIMING_WINDOW_S = 1.0  # the observer gets the loop's timing this often (flight clock)
 LANDING_SETTLE_S = 0.5  # wait after a landing's planned end before stopping the motors
 
 # A check run every tick; it returns an outcome that ends the flight, or None.
@@ -73,14 +75,44 @@ class NavigationConfig:
 
 @dataclass(frozen=True)
 class Decision:
-    """One replanning step: what the policy proposed and what was planned."""
+    """One replanning step: what the policy proposed and what was planned.
+
+    Attributes:
+        stamp_s: flight-clock time of the decision.
+        policy: the policy's name.
+        proposed: its waypoint (heading frame).
+        clipped: the waypoint after the view-cone clip.
+        turn_in_place: the clip made it a turn in place.
+        target_world: the planned-to target ``[x, y, z, yaw]``, world frame.
+        plan: the planned segment.
+        policy_latency_ms: host time the policy took.
+    """
 
     stamp_s: float
+    policy: str
     proposed: Waypoint
     clipped: Waypoint
     turn_in_place: bool
     target_world: np.ndarray
     plan: PiecewisePolynomial
+    policy_latency_ms: float
+
+
+class FlightObserver(Protocol):
+    """Sees the flight as it happens (the flight recorder is one); must not block."""
+
+    def tick(self, now_s: float, state: VehicleState, setpoint: FullStateSetpoint | None) -> None:
+        """One tick: the state read and the setpoint sent (None on the tick that ends the
+        flight, when none is)."""
+
+    def decision(self, observation: Observation, decision: Decision) -> None:
+        """One decision and the observation it was taken on."""
+
+    def timing(self, now_s: float, report: TimingReport, window_s: float) -> None:
+        """The loop's timing over the last ``window_s``."""
+
+    def event(self, now_s: float, kind: str, detail: str, level: str = "info") -> None:
+        """A phase, fault or failsafe."""
 
 
 @dataclass(frozen=True)
@@ -122,7 +154,9 @@ class NavigationLoop:
         policy: Policy,
         config: NavigationConfig,
         checks: Sequence[EpisodeCheck] = (),
+        observer: FlightObserver | None = None,
     ) -> None:
+        self._observer = observer
         self._vehicle = vehicle
         self._camera = camera
         self._clock = clock
@@ -143,22 +177,36 @@ class NavigationLoop:
         next_replan_s = plan_start_s
         start_s = plan_start_s
         outcome: Outcome | None = None
+        observer = self._observer
+        if observer is not None:
+            observer.event(start_s, "navigate", f"to the goal {np.round(goal, 3).tolist()}")
+        next_timing_s = start_s + TIMING_WINDOW_S
         while outcome is None:
             now_s = pacer.next_tick()
-            state = self._vehicle.state()
-            track.append([now_s, *state.position_m])
-            outcome = self._episode_outcome(now_s, start_s, state, goal)
-            if outcome is not None:
-                continue
-            if now_s >= next_replan_s:
-                with pacer.stage("decide"):
-                    start = plan.sample(now_s - plan_start_s)
-                    decision = self._decide(now_s, state, start, goal)
-                decisions.append(decision)
-                plan, plan_start_s = decision.plan, now_s
-                next_replan_s = now_s + config.replan_period_s
-            with pacer.stage("setpoint"):
-                self._vehicle.send_setpoint(setpoint_from_flat(plan.sample(now_s - plan_start_s)))
+            with pacer.stage("tick"):
+                state = self._vehicle.state()
+                track.append([now_s, *state.position_m])
+                outcome = self._episode_outcome(now_s, start_s, state, goal)
+                if outcome is not None and observer is not None:
+                    observer.tick(now_s, state, None)
+                if outcome is None:
+                    if now_s >= next_replan_s:
+                        with pacer.stage("decide"):
+                            start = plan.sample(now_s - plan_start_s)
+                            observation, decision = self._decide(now_s, state, start, goal)
+                        decisions.append(decision)
+                        plan, plan_start_s = decision.plan, now_s
+                        next_replan_s = now_s + config.replan_period_s
+                        if observer is not None:
+                            observer.decision(observation, decision)
+                    setpoint = setpoint_from_flat(plan.sample(now_s - plan_start_s))
+                    with pacer.stage("setpoint"):
+                        self._vehicle.send_setpoint(setpoint)
+                    if observer is not None:
+                        observer.tick(now_s, state, setpoint)
+            if observer is not None and now_s >= next_timing_s:
+                observer.timing(now_s, pacer.window_report(), TIMING_WINDOW_S)
+                next_timing_s += TIMING_WINDOW_S
         positions = np.asarray(track)[:, 1:]
         result = FlightResult(
             outcome=outcome,
@@ -169,6 +217,10 @@ class NavigationLoop:
             timing=pacer.report(),
             track=np.asarray(track),
         )
+        if observer is not None:
+            level = "info" if outcome == "reached" else "warning"
+            detail = f"{outcome} after {result.time_s:.2f} s, {result.final_distance_m:.3f} m away"
+            observer.event(track[-1][0], outcome, detail, level)
         if outcome == "reached":
             self._after_arrival(goal, quat_to_yaw(state.quat_xyzw))
         return result
@@ -188,7 +240,7 @@ class NavigationLoop:
 
     def _decide(
         self, now_s: float, state: VehicleState, start: FlatState, goal: np.ndarray
-    ) -> Decision:
+    ) -> tuple[Observation, Decision]:
         yaw_rad = quat_to_yaw(state.quat_xyzw)
         frame = self._camera.latest() if self._policy.needs_image else None
         observation = Observation(
@@ -201,7 +253,9 @@ class NavigationLoop:
             goal_world_m=goal,
             plan_start=start,
         )
+        policy_start_s = time.perf_counter()
         proposed = self._policy.propose(observation)
+        latency_ms = (time.perf_counter() - policy_start_s) * 1e3
         clip = clip_waypoint(proposed, self._config.view_cone)
         target = np.append(
             state.position_m + heading_to_world(clip.waypoint.position_m, yaw_rad),
@@ -210,17 +264,21 @@ class NavigationLoop:
         near_goal = np.linalg.norm(target[:3] - goal) <= self._config.goal_tolerance_m
         end = EndCondition.REST if near_goal else self._config.end_condition
         duration_s = segment_duration_s(start, target, self._config.limits, end)
-        return Decision(
+        return observation, Decision(
             stamp_s=now_s,
+            policy=self._policy.name,
             proposed=proposed,
             clipped=clip.waypoint,
             turn_in_place=clip.turn_in_place,
             target_world=target,
             plan=plan_segment(start, target, duration_s, end),
+            policy_latency_ms=latency_ms,
         )
 
     def _after_arrival(self, goal: np.ndarray, yaw_rad: float) -> None:
         config = self._config
+        if self._observer is not None:
+            self._observer.event(self._clock.now_s(), config.after_arrival, "after arrival")
         if config.after_arrival == "land":
             self._vehicle.land(config.land_duration_s)
             settled_s = self._clock.now_s() + config.land_duration_s + LANDING_SETTLE_S
@@ -230,8 +288,10 @@ class NavigationLoop:
         hold = FullStateSetpoint.hover(goal, yaw_rad)
         pacer = Pacer(self._clock, config.setpoint_rate_hz)
         end_s = self._clock.now_s() + config.hover_after_s
-        while pacer.next_tick() < end_s:
+        while (now_s := pacer.next_tick()) < end_s:
             self._vehicle.send_setpoint(hold)
+            if self._observer is not None:
+                self._observer.tick(now_s, self._vehicle.state(), hold)
 
 
 def _hold(state: VehicleState) -> PiecewisePolynomial:

@@ -39,6 +39,7 @@ class TimingReport:
         overruns: ticks that started later than one period after their deadline.
         stage_median_ms: median wall-clock latency of each named stage.
         stage_max_ms: largest wall-clock latency of each named stage.
+        stage_p99_ms: 99th percentile of each named stage's latency.
     """
 
     ticks: int
@@ -48,6 +49,7 @@ class TimingReport:
     overruns: int
     stage_median_ms: dict[str, float]
     stage_max_ms: dict[str, float]
+    stage_p99_ms: dict[str, float]
 
 
 class Pacer:
@@ -68,6 +70,8 @@ class Pacer:
         self._tick_times_s: list[float] = []
         self._overruns = 0
         self._stages: dict[str, list[float]] = defaultdict(list)
+        self._window_start = (0, 0)
+        self._window_stages: dict[str, int] = {}
 
     def next_tick(self) -> float:
         """Wait for the next tick's deadline and return the flight-clock time."""
@@ -94,15 +98,36 @@ class Pacer:
 
     def report(self) -> TimingReport:
         """The timing measured so far."""
-        times = np.asarray(self._tick_times_s)
-        gaps_ms = np.diff(times) * 1e3 if len(times) > 1 else np.zeros(1)
-        span_s = times[-1] - times[0] if len(times) > 1 else 0.0
-        return TimingReport(
-            ticks=len(times),
-            rate_hz=float((len(times) - 1) / span_s) if span_s > 0 else 0.0,
-            gap_max_ms=float(gaps_ms.max()),
-            gap_p99_ms=float(np.percentile(gaps_ms, 99)),
-            overruns=self._overruns,
-            stage_median_ms={k: float(np.median(v)) for k, v in self._stages.items()},
-            stage_max_ms={k: float(np.max(v)) for k, v in self._stages.items()},
-        )
+        return _report(self._tick_times_s, self._overruns, self._stages)
+
+    def window_report(self) -> TimingReport:
+        """The timing since the previous call (or the start): for periodic logging."""
+        ticks, overruns = self._window_start
+        start = max(ticks - 1, 0)  # the gap into the window's first tick counts
+        stages = {
+            name: values[self._window_stages.get(name, 0) :]
+            for name, values in self._stages.items()
+        }
+        report = _report(self._tick_times_s[start:], self._overruns - overruns, stages)
+        self._window_start = (len(self._tick_times_s), self._overruns)
+        self._window_stages = {name: len(values) for name, values in self._stages.items()}
+        return report
+
+
+def _report(
+    tick_times_s: list[float], overruns: int, stages: dict[str, list[float]]
+) -> TimingReport:
+    times = np.asarray(tick_times_s)
+    gaps_ms = np.diff(times) * 1e3 if len(times) > 1 else np.zeros(1)
+    span_s = times[-1] - times[0] if len(times) > 1 else 0.0
+    stages = {name: values for name, values in stages.items() if values}
+    return TimingReport(
+        ticks=len(times),
+        rate_hz=float((len(times) - 1) / span_s) if span_s > 0 else 0.0,
+        gap_max_ms=float(gaps_ms.max()),
+        gap_p99_ms=float(np.percentile(gaps_ms, 99)),
+        overruns=overruns,
+        stage_median_ms={k: float(np.median(v)) for k, v in stages.items()},
+        stage_max_ms={k: float(np.max(v)) for k, v in stages.items()},
+        stage_p99_ms={k: float(np.percentile(v, 99)) for k, v in stages.items()},
+    )

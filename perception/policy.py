@@ -31,9 +31,25 @@ class LearnedPolicy:
         """The network's waypoint for ``observation``."""
         if observation.image is None:
             raise ValueError("the learned policy needs a camera frame")
-        image = resize(observation.image.rgb, self.model.input_size_px)
-        goal, velocity = observation.goal_heading_m, observation.velocity_heading_mps
-        yaw_rate = observation.yaw_rate_radps
+        return self.waypoint(
+            observation.image.rgb,
+            observation.goal_heading_m,
+            observation.velocity_heading_mps,
+            observation.yaw_rate_radps,
+        )
+
+    def waypoint(
+        self,
+        rgb: np.ndarray,
+        goal_heading_m: np.ndarray,
+        velocity_heading_mps: np.ndarray,
+        yaw_rate_radps: float,
+    ) -> Waypoint:
+        """The network's waypoint for an image and the flight state (heading frame)."""
+        image = resize(rgb, self.model.input_size_px)
+        goal = np.asarray(goal_heading_m, dtype=np.float64)
+        velocity = np.asarray(velocity_heading_mps, dtype=np.float64)
+        yaw_rate = float(yaw_rate_radps)
         if not self.mirror_average:
             (waypoint,) = self.model.predict(
                 image[None], goal[None], velocity[None], np.array([yaw_rate])

@@ -5,10 +5,12 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 from flight.interfaces import Policy
-from flight.loop import FlightResult, NavigationLoop
+from flight.loop import EpisodeCheck, FlightResult, NavigationLoop
+from sim.flight_log import start_flight_log
 from sim.profile import SimProfile
 from sim.scene import Scene
 from sim.world import SimWorld
@@ -69,17 +71,76 @@ def run_episode(
     policy: Policy,
     start_yaw_rad: float = 0.0,
     gui: bool = False,
+    log: FlightLogRequest | None = None,
+    real_time: bool = False,
 ) -> tuple[EpisodeOutcome, FlightResult]:
-    """Fly ``policy`` from ``start_m`` (hovering) to ``goal_m`` in ``scene``."""
+    """Fly ``policy`` from ``start_m`` (hovering) to ``goal_m`` in ``scene``.
+
+    With ``log`` the flight is recorded to an MCAP file (``flightlog``); with
+    ``real_time`` (or ``gui``) the simulation keeps pace with the wall clock.
+    """
     wall_start_s = time.perf_counter()
-    with SimWorld(profile, scene, start_m, start_yaw_rad, gui=gui) as world:
-        loop = NavigationLoop(
-            world.vehicle, world.camera, world.clock, policy, profile.navigation, [world.check]
-        )
-        result = loop.fly_to(goal_m)
-        collided = world.collided
-        min_clearance_m = world.min_clearance_m
-    outcome = EpisodeOutcome(
+    with SimWorld(profile, scene, start_m, start_yaw_rad, gui=gui, real_time=real_time) as world:
+        checks: list[EpisodeCheck] = [world.check]
+        recorder, outcome_extra = None, {}
+        if log is not None:
+            outcome_extra = log.outcome_extra
+            metadata = {
+                "scene": scene.name,
+                "start_m": list(start_m),
+                "goal_m": list(goal_m),
+                "start_yaw_rad": start_yaw_rad,
+            }
+            recorder, record_truth = start_flight_log(
+                log.path, world, profile.camera, {**metadata, **log.metadata}
+            )
+            checks.append(record_truth)
+        try:
+            loop = NavigationLoop(
+                world.vehicle,
+                world.camera,
+                world.clock,
+                policy,
+                profile.navigation,
+                checks,
+                recorder,
+            )
+            result = loop.fly_to(goal_m)
+            collided = world.collided
+            min_clearance_m = world.min_clearance_m
+            outcome = _outcome(result, collided, min_clearance_m, policy, scene, wall_start_s)
+            if recorder is not None:
+                recorder.outcome(world.clock.now_s(), {**outcome.to_dict(), **outcome_extra})
+        finally:
+            if recorder is not None:
+                recorder.close()
+    return outcome, result
+
+
+@dataclass(frozen=True)
+class FlightLogRequest:
+    """Where to record a simulated flight, and what to note in its log.
+
+    Attributes:
+        path: the MCAP file.
+        metadata: strings for the log's ``flight`` metadata (config, model hash, seed).
+        outcome_extra: keys added to the outcome record (as ``sim.fly --json`` adds them).
+    """
+
+    path: Path
+    metadata: dict[str, str] = field(default_factory=dict)
+    outcome_extra: dict[str, object] = field(default_factory=dict)
+
+
+def _outcome(
+    result: FlightResult,
+    collided: bool,
+    min_clearance_m: float | None,
+    policy: Policy,
+    scene: Scene,
+    wall_start_s: float,
+) -> EpisodeOutcome:
+    return EpisodeOutcome(
         success=(
             result.outcome == "reached"
             and not collided
@@ -96,4 +157,3 @@ def run_episode(
         scene=scene.name,
         wall_time_s=round(time.perf_counter() - wall_start_s, 3),
     )
-    return outcome, result

@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from flight.config import ConfigError
-from sim.episode import run_episode
+from sim.episode import FlightLogRequest, run_episode
 from sim.episodes import draw_episodes
+from sim.flight_log import flight_metadata
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
 from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from sim.scene import Scene, load_scene
@@ -69,7 +70,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--config", type=Path, default=DEFAULT_PROFILE, help="simulation profile YAML"
     )
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window")
+    parser.add_argument(
+        "--real-time",
+        action="store_true",
+        help="keep pace with the wall clock, as on hardware (default: as fast as it runs)",
+    )
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the outcome as JSON")
+    parser.add_argument(
+        "--log", type=Path, metavar="PATH", help="record the flight to this MCAP file"
+    )
     return parser.parse_args(argv)
 
 
@@ -92,11 +101,26 @@ def main(argv: list[str] | None = None) -> int:
         scene = load_scene(args.scene)
         start, goal, yaw_rad = _start_and_goal(args, profile, scene)
         policy = make_sim_policy(args.policy, profile, scene, args.seed, args.model)
-        outcome, _ = run_episode(profile, scene, start, goal, policy, yaw_rad, gui=args.gui)
+        extra = {"seed": args.seed, "start": start, "goal": goal}
+        log = None
+        if args.log is not None:
+            metadata = flight_metadata(args.config, args.policy, args.model, args.seed)
+            log = FlightLogRequest(args.log, metadata, extra)
+        outcome, _ = run_episode(
+            profile,
+            scene,
+            start,
+            goal,
+            policy,
+            yaw_rad,
+            gui=args.gui,
+            log=log,
+            real_time=args.real_time,
+        )
     except (ConfigError, FileNotFoundError, StartBlockedError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    record = {**outcome.to_dict(), "seed": args.seed, "start": start, "goal": goal}
+    record = {**outcome.to_dict(), **extra}
     print(
         f"{'SUCCESS' if outcome.success else 'FAILURE'}: {outcome.outcome} in "
         f"{outcome.time_s:.2f} s simulated ({outcome.wall_time_s:.2f} s wall), "

@@ -28,7 +28,8 @@ class SimWorld:
 
     Collisions are contacts of the vehicle with any scene body (floor included),
     checked after every physics step. Clearance is the distance from the vehicle's
-    collision shape to the nearest wall or box, sampled at every loop tick. With ``gui``
+    collision shape to the nearest wall or box, sampled at every loop tick. With
+    ``real_time`` the flight keeps pace with the wall clock (as on hardware); with ``gui``
     the PyBullet window opens and the flight plays in real time.
     """
 
@@ -39,6 +40,7 @@ class SimWorld:
         start_m: Sequence[float],
         start_yaw_rad: float = 0.0,
         gui: bool = False,
+        real_time: bool = False,
     ) -> None:
         self.scene = scene
         self.physics = Physics(load_vehicle(profile.vehicle), profile.physics_hz, gui=gui)
@@ -53,7 +55,7 @@ class SimWorld:
         self.physics.commander.set_setpoint(FullStateSetpoint.hover(start, start_yaw_rad), 0.0)
         self.collided = False
         self.min_clearance_m: float | None = clearance_m
-        self.clock = LockstepClock(self.physics, self._detect_collision, real_time=gui)
+        self.clock = LockstepClock(self.physics, self._detect_collision, real_time=gui or real_time)
         self.vehicle = SimVehicle(self.physics, armed=True)
         self.pose_source = SimPoseSource(self.physics)
         self.camera = SimCamera(client, profile.camera, self.pose_source.latest, self.clock.now_s)

@@ -5,6 +5,7 @@ Benchmarks:
     sim: physics real-time factor with the controller in the loop, camera frame time.
     expert: one goal's Fast Marching field in the novel scene, time and candidates per decision.
     perception: the learned policy's step, its encoder and decoder, the paper's ResNet-50 encoder.
+    recorder: the flight loop's tick latency with and without a flight log, same flights.
 """
 
 from __future__ import annotations
@@ -15,12 +16,13 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from tools import bench_expert, bench_perception, bench_planner, bench_sim
+from tools import bench_expert, bench_perception, bench_planner, bench_recorder, bench_sim
 
 BENCHMARKS: dict[str, Callable[[], dict[str, float]]] = {
     "expert": bench_expert.run,
     "perception": bench_perception.run,
     "planner": bench_planner.run,
+    "recorder": bench_recorder.run,
     "sim": bench_sim.run,
 }
 

@@ -10,7 +10,9 @@ learns how to come back to the expert's path (not flown). Most flights (``--repa
 are flown in a random look of their scene (``sim.appearance``: the training style's
 texture kinds in random colours), so the network learns shapes rather than paint.
 After each round the network is retrained on all rounds so far (``perception.train``)
-and flies in the next.
+and flies in the next. ``--on-policy-rounds K`` adds K rounds after the decay flown by
+the network alone, each with the same share of samples (DAgger's later iterations);
+raising K on an existing folder extends it with new rounds.
 
 Episodes are drawn per scene with the evaluation's sampler (``sim.episodes``, seeds
 apart from the evaluation's) and each is flown both ways, start to goal and back; a
@@ -91,7 +93,10 @@ class Flight:
 
 
 def alpha(round_index: int, rounds: int) -> float:
-    """Probability that the expert flies a step in round ``round_index`` of ``rounds``."""
+    """Probability that the expert flies a step in round ``round_index`` of a decay over
+    ``rounds`` (0 in the on-policy rounds after it)."""
+    if round_index >= rounds:
+        return 0.0
     return 1.0 if rounds == 1 else 1.0 - round_index / (rounds - 1)
 
 
@@ -262,12 +267,14 @@ def generate(
     epochs: int = 40,
     batch_episodes: int = BATCH_EPISODES,
     repaint: float = 0.0,
+    on_policy_rounds: int = 0,
 ) -> dict[str, Any]:
     """Generate (or resume) the data and the per-round models; the manifest.
 
     Episodes are drawn ``batch_episodes`` per scene at a time until each scene has its
     share of samples in the round. A flight is flown in a random look of its scene
-    (``sim.appearance``) with probability ``repaint``.
+    (``sim.appearance``) with probability ``repaint``. ``on_policy_rounds`` rounds flown
+    by the network alone follow the ``rounds`` of the decay; it may grow between runs.
 
     Raises:
         ValueError: ``out`` holds data made with other settings.
@@ -291,16 +298,23 @@ def generate(
             f"{out} holds data made with other settings ({manifest.get('settings')}); "
             "use another --out or the same arguments"
         )
-    manifest = {"version": 1, "settings": settings, **manifest, "rounds": []}
+    manifest = {
+        "version": 1,
+        "settings": settings,
+        **manifest,
+        "on_policy_rounds": on_policy_rounds,
+        "rounds": [],
+    }
+    total_rounds = rounds + on_policy_rounds
     started_s = time.monotonic()
     previous_s = float(manifest.get("generation_s", 0.0))
     target = -(-samples_per_scene // rounds)
     folders = {scene: load_scene(scene).name for scene in scenes}  # names, or paths to YAML
-    progress = ProgressBar("samples", target * rounds * len(scenes))
+    progress = ProgressBar("samples", target * total_rounds * len(scenes))
     with multiprocessing.get_context("spawn").Pool(
         workers, initializer=_init_worker, initargs=(str(config),)
     ) as pool:
-        for round_index in range(rounds):
+        for round_index in range(total_rounds):
             model = out / "models" / f"round_{round_index - 1}.pt" if round_index else None
             counts = {
                 scene: count_samples(
@@ -386,6 +400,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--rounds", type=int, default=4, help="DAgger rounds (alpha 1 to 0)")
     parser.add_argument(
+        "--on-policy-rounds",
+        type=int,
+        default=0,
+        help="further rounds flown by the network alone (may grow on an existing folder)",
+    )
+    parser.add_argument(
         "--views-per-step", type=int, default=2, help="extra off-path views labelled per step"
     )
     parser.add_argument("--encoder", type=Path, help="compact encoder checkpoint")
@@ -413,9 +433,10 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, flag) < 1:
             print(f"error: --{flag.replace('_', '-')} must be at least 1", file=sys.stderr)
             return 2
-    if args.views_per_step < 0:
-        print("error: --views-per-step must be at least 0", file=sys.stderr)
-        return 2
+    for flag in ("views_per_step", "on_policy_rounds"):
+        if getattr(args, flag) < 0:
+            print(f"error: --{flag.replace('_', '-')} must be at least 0", file=sys.stderr)
+            return 2
     if not 0.0 <= args.repaint <= 1.0:
         print("error: --repaint must lie in [0, 1]", file=sys.stderr)
         return 2
@@ -435,6 +456,7 @@ def main(argv: list[str] | None = None) -> int:
             args.epochs,
             args.batch_episodes,
             args.repaint,
+            args.on_policy_rounds,
         )
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

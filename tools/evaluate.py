@@ -22,8 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from flight.config import ConfigError
-from sim.episode import run_episode, with_time_limit
+from sim.episode import FlightLogRequest, run_episode, with_time_limit
 from sim.episodes import Episode, draw_episodes
+from sim.flight_log import flight_metadata
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
 from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from sim.scene import Scene, load_scene, scene_names
@@ -31,6 +32,7 @@ from tools.eval_report import format_table, summarise
 from tools.progress import ProgressBar
 
 _worker_profile: SimProfile | None = None
+_worker_config: Path = DEFAULT_PROFILE
 _worker_scenes: dict[str, Scene] = {}
 
 
@@ -40,38 +42,50 @@ def fly_episode(
     episode: Episode,
     policy_name: str,
     model: Path | None = None,
+    log_dir: Path | None = None,
+    config: Path = DEFAULT_PROFILE,
 ) -> dict[str, Any]:
-    """Fly one episode; its definition and outcome as one record."""
+    """Fly one episode; its definition and outcome as one record. With ``log_dir`` the
+    flight is recorded to ``LOG_DIR/SCENE-SEED-INDEX.mcap``."""
     profile = with_time_limit(profile, episode.geodesic_m)
-    policy = make_sim_policy(policy_name, profile, scene, episode.seed + episode.index, model)
-    outcome, _ = run_episode(
-        profile, scene, episode.start_m, episode.goal_m, policy, episode.start_yaw_rad
-    )
-    return {
+    seed = episode.seed + episode.index
+    policy = make_sim_policy(policy_name, profile, scene, seed, model)
+    extra = {
         **dataclasses.asdict(episode),
-        **outcome.to_dict(),
         "scene": episode.scene,
         "start": list(episode.start_m),
         "goal": list(episode.goal_m),
     }
+    log = None
+    if log_dir is not None:
+        name = f"{episode.scene}-{episode.seed}-{episode.index:04d}.mcap"
+        log = FlightLogRequest(
+            Path(log_dir) / name, flight_metadata(config, policy_name, model, seed), extra
+        )
+    outcome, _ = run_episode(
+        profile, scene, episode.start_m, episode.goal_m, policy, episode.start_yaw_rad, log=log
+    )
+    return {**outcome.to_dict(), **extra}
 
 
 def _init_worker(config: str, policy_name: str) -> None:
-    global _worker_profile
+    global _worker_profile, _worker_config
     _worker_profile = load_sim_profile(config)
+    _worker_config = Path(config)
     if policy_name == "learned":
         from perception.policy import use_threads
 
         use_threads(1)
 
 
-def _work(task: tuple[Episode, str, Path | None]) -> dict[str, Any]:
+def _work(task: tuple[Episode, str, Path | None, Path | None]) -> dict[str, Any]:
     if _worker_profile is None:
         raise RuntimeError("worker used before initialisation")
-    episode, policy_name, model = task
+    episode, policy_name, model, log_dir = task
     if episode.scene not in _worker_scenes:
         _worker_scenes[episode.scene] = load_scene(episode.scene)
-    return fly_episode(_worker_profile, _worker_scenes[episode.scene], episode, policy_name, model)
+    scene = _worker_scenes[episode.scene]
+    return fly_episode(_worker_profile, scene, episode, policy_name, model, log_dir, _worker_config)
 
 
 def _key(record: dict[str, Any]) -> tuple[str, int, int]:
@@ -87,10 +101,12 @@ def evaluate(
     results_path: Path,
     config: Path = DEFAULT_PROFILE,
     model: Path | None = None,
+    log_dir: Path | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) an evaluation and return its report.
 
-    ``model`` is the learned policy's model file (default: the shipped one).
+    ``model`` is the learned policy's model file (default: the shipped one); with
+    ``log_dir`` every episode flown is recorded there (one MCAP file each).
     """
     profile = load_sim_profile(config)
     episodes = draw_episodes(profile, scenes, count, seed)
@@ -103,7 +119,11 @@ def evaluate(
         if _key(r) in wanted and all(r.get(k) == v for k, v in identity.items())
     ]
     done = {_key(r) for r in records}
-    todo = [(e, policy_name, model) for e in episodes if _key(dataclasses.asdict(e)) not in done]
+    todo = [
+        (e, policy_name, model, log_dir)
+        for e in episodes
+        if _key(dataclasses.asdict(e)) not in done
+    ]
     started_s = time.monotonic()
     successes = sum(bool(r["success"]) for r in records)
     bar = ProgressBar("episodes", len(episodes), done=len(records))
@@ -183,6 +203,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         metavar="PATH",
         help="write the report here (default runs/eval-POLICY-SCENES.json)",
     )
+    parser.add_argument(
+        "--log-dir", type=Path, metavar="DIR", help="record every episode flown (MCAP) here"
+    )
     return parser.parse_args(argv)
 
 
@@ -204,6 +227,7 @@ def main(argv: list[str] | None = None) -> int:
             out.with_suffix(".episodes.jsonl"),
             args.config,
             args.model,
+            args.log_dir,
         )
     except (ConfigError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -1,0 +1,1 @@
+"""Flight logs: MCAP recording, reading and recovery."""

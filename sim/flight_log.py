@@ -1,0 +1,88 @@
+"""What a simulated flight adds to its flight log: the scene, the ground truth, metadata."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+from pathlib import Path
+from typing import Any
+
+from flight.camera_config import CameraConfig
+from flight.loop import EpisodeCheck
+from flight.types import VehicleState
+from flightlog.messages import Message, box_edges, cube, cylinder, line_strip
+from flightlog.recorder import FlightRecorder
+from sim.scene import Box, Scene
+from sim.world import SimWorld
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+BOUNDS_RGBA = (0.2, 0.8, 0.2, 1.0)
+
+
+def git_revision() -> str:
+    """The checkout's commit (with ``-dirty`` if files changed), or ``unknown``."""
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=REPO_ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return commit + ("-dirty" if status.strip() else "")
+
+
+def flight_metadata(config: Path, policy: str, model: Path | None, seed: int) -> dict[str, str]:
+    """The ``flight`` metadata of a simulated flight: its profile (the file's text), the
+    policy, the model file and its hash (learned policy), the seed."""
+    metadata = {
+        "config_path": str(config),
+        "config": Path(config).read_text(),
+        "policy": policy,
+        "seed": str(seed),
+    }
+    if policy == "learned":
+        from perception.model import SHIPPED_MODEL, file_sha256
+
+        model_path = Path(model or SHIPPED_MODEL)
+        metadata.update(model=str(model_path), model_sha256=file_sha256(model_path))
+    return metadata
+
+
+def scene_entities(scene: Scene) -> dict[str, dict[str, list[Message]]]:
+    """The scene's solids as cubes and cylinders, and its flyable interior as a wire box."""
+    cubes, cylinders = [], []
+    for solid in scene.obstacles():
+        rgba = solid.color_rgba
+        if isinstance(solid, Box):
+            cubes.append(cube(solid.center_m, solid.size_m, math.radians(solid.yaw_deg), rgba))
+        else:
+            cylinders.append(cylinder(solid.center_m, 2 * solid.radius_m, solid.height_m, rgba))
+    low, high = scene.interior_bounds()
+    return {
+        "obstacles": {"cubes": cubes, "cylinders": cylinders},
+        "bounds": {"lines": [line_strip(box_edges(low, high), BOUNDS_RGBA)]},
+    }
+
+
+def start_flight_log(
+    path: Path, world: SimWorld, camera: CameraConfig, metadata: dict[str, Any]
+) -> tuple[FlightRecorder, EpisodeCheck]:
+    """A recorder for a flight in ``world``, with the camera and the scene written, and
+    the episode check that records the ground truth at every tick."""
+    now_s = world.clock.now_s()
+    recorder = FlightRecorder(path, {"git_revision": git_revision(), **metadata}, now_s)
+    recorder.camera(now_s, camera)
+    recorder.scene(now_s, scene_entities(world.scene))
+
+    def record_truth(now_s: float, _: VehicleState) -> None:
+        truth = world.pose_source.latest()
+        recorder.pose("/sim/pose", now_s, truth.position_m, truth.quat_xyzw)
+        return None
+
+    return recorder, record_truth
