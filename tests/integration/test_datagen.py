@@ -116,3 +116,25 @@ def test_an_interrupted_round_resumes_with_the_same_flights(
         redone = read_flight(path)
         assert np.array_equal(redone["expert_waypoint"], originals[path.name]["expert_waypoint"])
         assert np.array_equal(redone["image"], originals[path.name]["image"])
+
+
+def test_on_policy_rounds_extend_a_finished_run(
+    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path
+) -> None:
+    out, encoder, manifest = generated
+    copy = tmp_path / "data"
+    shutil.copytree(out, copy)
+    before = set(flight_files(copy))
+    extended = run(copy, encoder, on_policy_rounds=1)
+    rounds = extended["rounds"]
+    assert isinstance(rounds, list) and [r["round"] for r in rounds] == [0, 1, 2]
+
+    def counts(row: dict) -> dict:
+        return {key: value for key, value in row.items() if key != "model"}  # paths differ
+
+    assert [counts(r) for r in rounds[:2]] == [counts(r) for r in manifest["rounds"]]
+    assert rounds[2]["alpha"] == 0.0
+    assert rounds[2]["flown_by_network"] > 0 and rounds[2]["samples"] >= 6
+    assert before < set(flight_files(copy))  # the old flights kept, new ones added
+    assert (copy / "models" / "round_2.pt").exists()
+    assert alpha(2, 2) == 0.0 and alpha(5, 2) == 0.0
