@@ -7,6 +7,10 @@ second has passed on the flight clock or on the host's, so a flight killed at an
 leaves every message but those of the last second or so (``flightlog.reader.recover``
 turns such a file into an indexed one).
 
+The writer thread shares the interpreter with the loop: while a recorder is open the
+thread switch interval is cut to ``SWITCH_INTERVAL_S`` (from CPython's 5 ms), so the
+writer can hold the loop up for half a millisecond at most.
+
 Log times are Unix-epoch nanoseconds: the host's time when recording started plus the
 flight-clock time since then (the ``flight`` metadata's ``epoch_origin_ns`` and
 ``clock_origin_s`` give the mapping back).
@@ -60,6 +64,7 @@ TOPICS: dict[str, str] = {
 """Every topic of a flight log and its schema."""
 
 FLUSH_PERIOD_S = 1.0
+SWITCH_INTERVAL_S = 0.0005
 Builder = Callable[[int], Message]
 
 
@@ -103,6 +108,8 @@ class FlightRecorder:
         self._queue: queue.SimpleQueue[tuple[str, int, Builder] | None] = queue.SimpleQueue()
         self.error: BaseException | None = None
         self.written = 0
+        self._switch_interval_s = sys.getswitchinterval()
+        sys.setswitchinterval(min(self._switch_interval_s, SWITCH_INTERVAL_S))
         self._thread = threading.Thread(target=self._run, name="flight-recorder", daemon=True)
         self._thread.start()
 
@@ -247,6 +254,7 @@ class FlightRecorder:
             self._writer.finish()
         finally:
             self._file.close()
+            sys.setswitchinterval(self._switch_interval_s)
         if self.error is not None:
             print(f"warning: flight log {self.path} is incomplete: {self.error}", file=sys.stderr)
 

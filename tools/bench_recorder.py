@@ -24,7 +24,7 @@ from sim.policies import make_sim_policy
 from sim.profile import load_sim_profile
 from sim.scene import load_scene
 
-PAIRS = 3
+PAIRS = 4
 SCENE = "novel_0"
 
 
