@@ -8,10 +8,6 @@ Outputs are bounded: the position by ``max_offset_m`` per axis, the yaw by pi.
 The last layer gives the yaw as a direction ``(cos, sin)``, and the MSE is taken on
 ``[x, y, z, cos yaw, sin yaw]``: a turn of +179 degrees and one of -179 degrees are then
 close targets, where the MSE of raw angles would average them to no turn at all.
-
-A decoder may hold several such networks (``members``), initialised apart and trained
-side by side on the same batches; its answer is their mean, which is steadier than any
-one of them.
 """
 
 from __future__ import annotations
@@ -35,21 +31,12 @@ class DecoderConfig:
         dropout: dropout after each hidden layer while training.
         feature_dropout: dropout on the encoder features while training.
         max_offset_m: bound on each axis of the output waypoint.
-        members: networks whose outputs are averaged (an ensemble); 1 for one network.
     """
 
     hidden_size: int = 256
     dropout: float = 0.1
     feature_dropout: float = 0.0
     max_offset_m: float = 2.0
-    members: int = 1
-
-    def __post_init__(self) -> None:
-        if self.hidden_size < 1 or self.members < 1:
-            raise ValueError(
-                f"DecoderConfig needs hidden_size and members >= 1, got {self.hidden_size} "
-                f"and {self.members}"
-            )
 
 
 DEFAULT_DECODER = DecoderConfig()
@@ -74,8 +61,7 @@ def state_vector(
 
 
 class WaypointDecoder(nn.Module):
-    """5 fully connected layers with ReLU (per member): features and state to a bounded
-    waypoint.
+    """5 fully connected layers with ReLU: features and state to a bounded waypoint.
 
     Inputs are standardised with the training set's feature and state statistics,
     which are stored with the weights.
@@ -88,9 +74,14 @@ class WaypointDecoder(nn.Module):
         super().__init__()
         self.feature_size = feature_size
         self.config = config
-        self.members = nn.ModuleList(
-            _fully_connected(feature_size + STATE_SIZE, config) for _ in range(config.members)
-        )
+        width = config.hidden_size
+        layers: list[nn.Module] = []
+        in_size = feature_size + STATE_SIZE
+        for _ in range(4):
+            layers += [nn.Linear(in_size, width), nn.ReLU(inplace=True), nn.Dropout(config.dropout)]
+            in_size = width
+        layers.append(nn.Linear(width, 5))
+        self.layers = nn.Sequential(*layers)
         self.feature_dropout = nn.Dropout(config.feature_dropout)
         self.register_buffer("input_mean", torch.zeros(feature_size + STATE_SIZE))
         self.register_buffer("input_std", torch.ones(feature_size + STATE_SIZE))
@@ -107,33 +98,16 @@ class WaypointDecoder(nn.Module):
         return torch.cat([encoded[:, :3], yaw[:, None]], dim=1)
 
     def encoded(self, features: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
-        """The outputs ``[x, y, z, cos yaw, sin yaw]`` (B, 5): the members' mean, with the
-        yaw direction normalised again."""
-        mean = self.member_outputs(features, state).mean(dim=0)
-        return torch.cat([mean[:, :3], nn.functional.normalize(mean[:, 3:], dim=1)], dim=1)
-
-    def member_outputs(self, features: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
-        """Each member's ``[x, y, z, cos yaw, sin yaw]`` (M, B, 5): what training fits."""
+        """The trained outputs ``[x, y, z, cos yaw, sin yaw]`` (B, 5)."""
         inputs = torch.cat([features.flatten(1), state], dim=1)
         inputs = (inputs - self.input_mean) / self.input_std
         inputs = torch.cat(
             [self.feature_dropout(inputs[:, : self.feature_size]), inputs[:, self.feature_size :]],
             dim=1,
         )
-        raw = torch.stack([member(inputs) for member in self.members])
-        position = torch.tanh(raw[..., :3]) * self.config.max_offset_m
-        return torch.cat([position, nn.functional.normalize(raw[..., 3:], dim=-1)], dim=-1)
-
-
-def _fully_connected(in_size: int, config: DecoderConfig) -> nn.Sequential:
-    """One member: 4 hidden layers of ReLU (and dropout) and the output layer."""
-    width = config.hidden_size
-    layers: list[nn.Module] = []
-    for _ in range(4):
-        layers += [nn.Linear(in_size, width), nn.ReLU(inplace=True), nn.Dropout(config.dropout)]
-        in_size = width
-    layers.append(nn.Linear(width, 5))
-    return nn.Sequential(*layers)
+        raw = self.layers(inputs)
+        position = torch.tanh(raw[:, :3]) * self.config.max_offset_m
+        return torch.cat([position, nn.functional.normalize(raw[:, 3:], dim=1)], dim=1)
 
 
 def encode_waypoints(waypoints: np.ndarray) -> np.ndarray:

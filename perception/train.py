@@ -16,7 +16,7 @@ import hashlib
 import json
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -125,8 +125,9 @@ def train_decoder(
         total = 0.0
         for start in range(0, len(order), BATCH_SIZE):
             batch = order[start : start + BATCH_SIZE]
-            outputs = decoder.member_outputs(x[batch].float(), s[batch])
-            loss = torch.nn.functional.mse_loss(outputs, y[batch].expand_as(outputs))
+            loss = torch.nn.functional.mse_loss(
+                decoder.encoded(x[batch].float(), s[batch]), y[batch]
+            )
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
@@ -285,21 +286,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--val-fraction", type=float, default=0.1)
-    parser.add_argument(
-        "--members",
-        type=int,
-        default=DEFAULT_DECODER.members,
-        help="decoder networks trained side by side and averaged",
-    )
-    parser.add_argument(
-        "--hidden", type=int, default=DEFAULT_DECODER.hidden_size, help="decoder layer width"
-    )
     args = parser.parse_args(argv)
     if args.epochs < 1 or not 0.0 < args.val_fraction < 1.0:
         print("error: --epochs must be >= 1 and --val-fraction in (0, 1)", file=sys.stderr)
         return 2
     try:
-        config = replace(DEFAULT_DECODER, members=args.members, hidden_size=args.hidden)
         model = train_model(
             args.data,
             args.out,
@@ -307,7 +298,6 @@ def main(argv: list[str] | None = None) -> int:
             args.epochs,
             args.seed,
             args.val_fraction,
-            config,
             encoder_kind=args.encoder_kind,
         )
     except (FileNotFoundError, ValueError) as error:

@@ -78,7 +78,7 @@ def test_compact_encoder_and_decoder_shapes_and_output_bounds() -> None:
     assert features.shape == (2, *CompactEncoder.feature_shape)
     config = DecoderConfig(hidden_size=32, max_offset_m=1.5)
     decoder = WaypointDecoder(encoder.feature_size, config).eval()
-    last = decoder.members[0][-1]
+    last = decoder.layers[-1]
     with torch.no_grad():
         torch.nn.init.zeros_(last.weight)
         last.bias.copy_(torch.tensor([50.0, -50.0, 50.0, -1.0, -1e-6]))  # saturate, turn about
@@ -88,21 +88,6 @@ def test_compact_encoder_and_decoder_shapes_and_output_bounds() -> None:
     assert torch.allclose(out[:, :3], torch.tensor([1.5, -1.5, 1.5]))
     assert torch.allclose(out[:, 3].abs(), torch.tensor(np.pi)) and (out[:, 3].abs() <= np.pi).all()
     assert torch.allclose(encoded[:, 3:].norm(dim=1), torch.tensor(1.0))  # a unit direction
-
-
-def test_an_ensemble_decoder_answers_its_members_mean() -> None:
-    decoder = WaypointDecoder(64, DecoderConfig(hidden_size=16, members=3)).eval()
-    features, state = torch.randn(5, 64), torch.randn(5, 8)
-    with torch.no_grad():
-        members = decoder.member_outputs(features, state)
-        encoded = decoder.encoded(features, state)
-    assert members.shape == (3, 5, 5)
-    assert not torch.allclose(members[0], members[1])  # initialised apart
-    assert torch.allclose(encoded[:, :3], members[..., :3].mean(dim=0))
-    direction = members[..., 3:].mean(dim=0)
-    assert torch.allclose(encoded[:, 3:], direction / direction.norm(dim=1, keepdim=True))
-    with pytest.raises(ValueError, match="members"):
-        DecoderConfig(members=0)
 
 
 def test_mirroring_flips_the_lateral_axis_and_the_turns() -> None:
@@ -227,20 +212,6 @@ def test_decoder_training_lowers_the_loss() -> None:
     )
     assert history[-1]["val_loss"] < 0.5 * history[0]["val_loss"]
     assert history[-1]["train_loss"] < history[0]["train_loss"]
-
-
-def test_an_ensemble_trains_and_round_trips_through_a_model_file(tmp_path: Path) -> None:
-    data = tmp_path / "data"
-    make_folder(data, 4, 4)
-    out = tmp_path / "model.pt"
-    config = DecoderConfig(hidden_size=16, members=2)
-    model = train_model(data, out, write_encoder(tmp_path / "enc.pt"), 2, 0, 0.25, config)
-    loaded = load_model(out)
-    assert loaded.decoder.config.members == 2 and len(loaded.decoder.members) == 2
-    images = np.random.default_rng(4).integers(0, 256, (2, 128, 128, 3), dtype=np.uint8)
-    goal, velocity = np.array([[2.0, 0.5, 0.0], [1.0, -1.0, 0.2]]), np.zeros((2, 3))
-    expected = model.predict(images, goal, velocity, np.zeros(2))
-    assert np.allclose(loaded.predict(images, goal, velocity, np.zeros(2)), expected, atol=1e-6)
 
 
 def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Path) -> None:
