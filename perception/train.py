@@ -16,10 +16,12 @@ import hashlib
 import json
 import sys
 import time
+import zlib
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import torch
 
@@ -40,26 +42,50 @@ from tools.progress import ProgressBar
 LEARNING_RATE = 1e-4  # the paper's
 WEIGHT_DECAY = 1e-2  # the paper's
 BATCH_SIZE = 256
+COLOUR_COPIES = 2  # recoloured copies of every sample (the shipped model's setting)
+
+
+def recoloured(images: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """uint8 RGB images (N, H, W, 3) in one random new look: colour channels swapped, hue
+    turned, and a gamma and a gain per channel."""
+    shape = images.shape
+    swapped = np.ascontiguousarray(images[..., rng.permutation(3)]).reshape(-1, shape[2], 3)
+    hsv = cv2.cvtColor(swapped, cv2.COLOR_RGB2HSV)
+    hsv[..., 0] = ((hsv[..., 0].astype(np.int32) + int(rng.integers(0, 180))) % 180).astype(
+        np.uint8
+    )
+    rgb = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB).reshape(shape).astype(np.float32) / 255.0
+    rgb = rgb ** rng.uniform(0.6, 1.6, 3) * rng.uniform(0.6, 1.3, 3)
+    return (np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
 def cached_features(
-    encoder: Encoder, encoder_id: str, data_dir: Path, files: list[Path], mirrored: bool = False
+    encoder: Encoder,
+    encoder_id: str,
+    data_dir: Path,
+    files: list[Path],
+    mirrored: bool = False,
+    look: int = 0,
 ) -> np.ndarray:
     """Features (N, F) float16 of every sample of ``files``, encoding only new flights.
 
-    With ``mirrored`` the features are those of the left-right mirrored images.
+    With ``mirrored`` the features are those of the left-right mirrored images; with
+    ``look`` k > 0 those of the images :func:`recoloured` in look k of each flight (the
+    same look every time for a flight and k).
     """
-    root = Path(data_dir) / "features" / (encoder_id + ("-mirrored" if mirrored else ""))
+    name = encoder_id + ("-mirrored" if mirrored else "") + (f"-look{look}" if look else "")
+    root = Path(data_dir) / "features" / name
     parts = []
     todo = [path for path in files if not _feature_path(root, data_dir, path).exists()]
-    bar = ProgressBar(
-        "encode mirrored" if mirrored else "encode", len(files), done=len(files) - len(todo)
-    )
+    bar = ProgressBar(f"encode {name}", len(files), done=len(files) - len(todo))
     for path in files:
         target = _feature_path(root, data_dir, path)
         if not target.exists():
             with np.load(path) as data:
                 images = data["image"][:, :, ::-1] if mirrored else data["image"]
+            if look:
+                flight_key = zlib.crc32(str(path.relative_to(data_dir)).encode())
+                images = recoloured(images, np.random.default_rng([look, flight_key]))
             with torch.no_grad():
                 features = [
                     encoder(to_input(images[i : i + 128], encoder.input_size_px)).flatten(1)
@@ -170,12 +196,15 @@ def train_model(
     config: DecoderConfig = DEFAULT_DECODER,
     encoder_kind: str = "compact",
     mirror: bool = True,
+    colour_copies: int = COLOUR_COPIES,
 ) -> WaypointModel:
     """Train on every flight in ``data_dir`` and save the model to ``out`` with its losses
     (``OUT.csv``, ``OUT.png``) and its model card (``OUT.json``: settings and data).
 
     With ``mirror`` every sample is also used left-right mirrored (image, goal, velocity,
     yaw rate and waypoint), which doubles the data for free: the world has no handedness.
+    ``colour_copies`` more copies of every sample show its image :func:`recoloured`, so
+    the decoder leans on shapes more than on colours.
 
     Raises:
         ValueError: the folder holds no flights.
@@ -197,6 +226,15 @@ def train_model(
         state = np.concatenate([state, state_vector(*mirror_inputs(goal, velocity, yaw_rate))])
         targets = np.concatenate([targets, mirror_waypoints(targets)])
         validation = np.concatenate([validation, validation])
+    plain = slice(0, len(samples))  # the unmirrored samples, seen again in new looks
+    plain_state, plain_targets, plain_validation = state[plain], targets[plain], validation[plain]
+    for look in range(1, colour_copies + 1):
+        features = np.concatenate(
+            [features, cached_features(encoder, name, data_dir, files, look=look)]
+        )
+        state = np.concatenate([state, plain_state])
+        targets = np.concatenate([targets, plain_targets])
+        validation = np.concatenate([validation, plain_validation])
     decoder, history = train_decoder(features, state, targets, validation, epochs, seed, config)
     manifest = read_manifest(data_dir)
     metadata: dict[str, Any] = {
@@ -210,6 +248,7 @@ def train_model(
         "encoder_sha256": file_sha256(encoder_checkpoint),
         "epochs": epochs,
         "mirror": mirror,
+        "colour_copies": colour_copies,
         "seed": seed,
         "learning_rate": LEARNING_RATE,
         "weight_decay": WEIGHT_DECAY,
@@ -286,9 +325,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--val-fraction", type=float, default=0.1)
+    parser.add_argument(
+        "--colour-copies",
+        type=int,
+        default=COLOUR_COPIES,
+        help="recoloured copies of every sample (features cached per copy)",
+    )
     args = parser.parse_args(argv)
-    if args.epochs < 1 or not 0.0 < args.val_fraction < 1.0:
-        print("error: --epochs must be >= 1 and --val-fraction in (0, 1)", file=sys.stderr)
+    if args.epochs < 1 or not 0.0 < args.val_fraction < 1.0 or args.colour_copies < 0:
+        print(
+            "error: --epochs must be >= 1, --val-fraction in (0, 1), --colour-copies >= 0",
+            file=sys.stderr,
+        )
         return 2
     try:
         model = train_model(
@@ -299,6 +347,7 @@ def main(argv: list[str] | None = None) -> int:
             args.seed,
             args.val_fraction,
             encoder_kind=args.encoder_kind,
+            colour_copies=args.colour_copies,
         )
     except (FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

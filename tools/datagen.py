@@ -9,10 +9,11 @@ Every step is labelled by the expert, whoever flies. Each step also adds
 learns how to come back to the expert's path (not flown). Most flights (``--repaint``)
 are flown in a random look of their scene (``sim.appearance``: the training style's
 texture kinds in random colours), so the network learns shapes rather than paint.
-After each round the network is retrained on all rounds so far (``perception.train``)
-and flies in the next. ``--on-policy-rounds K`` adds K rounds after the decay flown by
-the network alone, each with the same share of samples (DAgger's later iterations);
-raising K on an existing folder extends it with new rounds.
+After each round the network is retrained on all rounds so far (``perception.train``,
+without its recoloured copies, which only the final training adds) and flies in the
+next. ``--on-policy-rounds K`` adds K rounds after the decay flown by the network
+alone, each with the same share of samples (DAgger's later iterations); raising K on
+an existing folder extends it with new rounds.
 
 Episodes are drawn per scene with the evaluation's sampler (``sim.episodes``, seeds
 apart from the evaluation's) and each is flown both ways, start to goal and back; a
@@ -363,7 +364,7 @@ def generate(
             summary = _round_summary(round_index, rounds, files)
             model_path = out / "models" / f"round_{round_index}.pt"
             if not model_path.exists():
-                train_model(out, model_path, encoder, epochs, seed)
+                train_model(out, model_path, encoder, epochs, seed, colour_copies=0)
             summary["model"] = str(model_path)
             manifest["rounds"].append(summary)
             manifest["generation_s"] = round(previous_s + time.monotonic() - started_s, 1)

@@ -27,6 +27,7 @@ from perception.pretrain import NormalsHead, augment, downsample_normals, normal
 from perception.train import (
     mirror_inputs,
     mirror_waypoints,
+    recoloured,
     train_decoder,
     train_model,
     validation_mask,
@@ -214,6 +215,18 @@ def test_decoder_training_lowers_the_loss() -> None:
     assert history[-1]["train_loss"] < history[0]["train_loss"]
 
 
+def test_a_recoloured_look_keeps_the_shapes_and_changes_the_colours() -> None:
+    images = np.zeros((2, 32, 32, 3), dtype=np.uint8)
+    images[:, :, 16:] = (200, 40, 40)  # a red right half on black
+    looks = [recoloured(images, np.random.default_rng([k, 7])) for k in (1, 2)]
+    assert np.array_equal(recoloured(images, np.random.default_rng([1, 7])), looks[0])
+    for look in looks:
+        assert look.shape == images.shape and look.dtype == np.uint8
+        assert (look[:, :, :16] == look[0, 0, 0]).all()  # flat areas stay flat
+        assert not np.array_equal(look[:, :, 16:], images[:, :, 16:])
+    assert not np.array_equal(looks[0], looks[1])
+
+
 def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Path) -> None:
     data = tmp_path / "data"
     make_folder(data, 6, 4)
@@ -222,10 +235,14 @@ def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Pat
     assert out.exists() and out.with_suffix(".csv").exists() and out.with_suffix(".png").exists()
     assert len(out.with_suffix(".csv").read_text().splitlines()) == 4
     caches = sorted(path.name for path in (data / "features").iterdir())
-    assert len(caches) == 2 and caches[1] == caches[0] + "-mirrored"
+    base = caches[0]
+    assert caches == [base, f"{base}-look1", f"{base}-look2", f"{base}-mirrored"]
     for cache in caches:
         assert len(list((data / "features" / cache).rglob("*.npy"))) == 12
-    assert model.metadata["data"]["samples"] == 48
+    assert model.metadata["data"]["samples"] == 48 and model.metadata["colour_copies"] == 2
+    look1 = np.load(next((data / "features" / f"{base}-look1").rglob("*.npy")))
+    plain = np.load(next((data / "features" / base).rglob("*.npy")))
+    assert look1.shape == plain.shape and not np.allclose(look1, plain)
     loaded = load_model(out)
     images = np.random.default_rng(3).integers(0, 256, (2, 128, 128, 3), dtype=np.uint8)
     goal, zeros = np.array([[2.0, 0.5, 0.0], [0.5, -1.0, 0.2]]), np.zeros((2, 3))
