@@ -7,6 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def focal_px(width_px: int, horizontal_fov_deg: float) -> float:
+    """Focal length in pixels of a pinhole camera with square pixels."""
+    return width_px / (2.0 * np.tan(np.radians(horizontal_fov_deg) / 2.0))
+
+
 @dataclass(frozen=True)
 class CameraConfig:
     """A forward-facing camera rigidly mounted on the vehicle.
@@ -39,6 +44,11 @@ class CameraConfig:
             )
         if not 0 < self.near_m < self.far_m:
             raise ValueError("near_m must be positive and below far_m")
+
+    @property
+    def focal_px(self) -> float:
+        """Focal length in pixels."""
+        return focal_px(self.width_px, self.horizontal_fov_deg)
 
     @property
     def vertical_fov_deg(self) -> float:

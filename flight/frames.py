@@ -44,6 +44,14 @@ def matrix_to_quat(rotation: FloatArray) -> FloatArray:
     return -q if q[3] < 0 else q
 
 
+def pitch_matrix(pitch_deg: float) -> FloatArray:
+    """Rotation (3x3) about Y that tilts the X axis up by ``pitch_deg``; its columns are
+    the tilted frame's axes."""
+    pitch = np.radians(pitch_deg)
+    c, s = np.cos(pitch), np.sin(pitch)
+    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+
+
 def yaw_to_quat(yaw_rad: float) -> FloatArray:
     """Quaternion of a pure rotation by ``yaw_rad`` about world Z."""
     return np.array([0.0, 0.0, np.sin(0.5 * yaw_rad), np.cos(0.5 * yaw_rad)])

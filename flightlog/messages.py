@@ -7,7 +7,6 @@ dict that validates against its schema in :mod:`flightlog.schemas`.
 from __future__ import annotations
 
 import base64
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -15,7 +14,7 @@ import cv2
 import numpy as np
 
 from flight.camera_config import CameraConfig
-from flight.frames import matrix_to_quat
+from flight.frames import matrix_to_quat, pitch_matrix, yaw_to_quat
 from flight.pacing import TimingReport
 from flight.types import FullStateSetpoint, Observation, Waypoint
 from planning.polynomial import PiecewisePolynomial
@@ -37,6 +36,12 @@ def time_message(stamp_ns: int) -> Message:
     """A Foxglove time ``{"sec", "nsec"}``."""
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     return {"sec": sec, "nsec": nsec}
+
+
+def stamp_key(message: Message) -> tuple[int, int]:
+    """A message's ``timestamp`` as ``(sec, nsec)``: exact, to pair messages of one instant."""
+    stamp = message["timestamp"]
+    return int(stamp["sec"]), int(stamp["nsec"])
 
 
 def _xyz(values: Vector) -> Message:
@@ -95,10 +100,7 @@ def frame_transform(
 
 def camera_mount(stamp_ns: int, camera: CameraConfig) -> Message:
     """The static transform from the body to the camera's optical frame."""
-    pitch = math.radians(camera.pitch_deg)
-    c, s = math.cos(pitch), math.sin(pitch)
-    tilt = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])  # pitched up about y
-    rotation = tilt @ _OPTICAL_IN_BODY
+    rotation = pitch_matrix(camera.pitch_deg) @ _OPTICAL_IN_BODY
     return frame_transform(
         stamp_ns, BODY_FRAME, CAMERA_FRAME, camera.offset_m, matrix_to_quat(rotation)
     )
@@ -107,7 +109,7 @@ def camera_mount(stamp_ns: int, camera: CameraConfig) -> Message:
 def calibration(stamp_ns: int, camera: CameraConfig) -> Message:
     """``foxglove.CameraCalibration`` of the pinhole camera (no distortion)."""
     width, height = camera.width_px, camera.height_px
-    focal = 0.5 * width / math.tan(math.radians(0.5 * camera.horizontal_fov_deg))
+    focal = camera.focal_px
     cx, cy = 0.5 * width, 0.5 * height
     return {
         "timestamp": time_message(stamp_ns),
@@ -177,15 +179,21 @@ def policy_step(
     }
 
 
+def plan_path(plan: PiecewisePolynomial) -> tuple[np.ndarray, np.ndarray]:
+    """Times (N,) and positions (N, 3) of a plan at ``PLAN_PATH_SAMPLES`` times."""
+    times = np.linspace(0.0, plan.duration_s, PLAN_PATH_SAMPLES)
+    return times, np.array([plan.evaluate(float(t))[:3] for t in times])
+
+
 def plan_message(stamp_ns: int, plan: PiecewisePolynomial) -> Message:
     """``cfnav.Plan``: the pieces and the path sampled at ``PLAN_PATH_SAMPLES`` times."""
-    times = np.linspace(0.0, plan.duration_s, PLAN_PATH_SAMPLES)
+    times, path = plan_path(plan)
     return {
         "timestamp": time_message(stamp_ns),
         "durations_s": [piece.duration_s for piece in plan.pieces],
         "coefficients": [piece.coeffs.tolist() for piece in plan.pieces],
         "path_t_s": _floats(times),
-        "path_m": [_floats(plan.evaluate(float(t))[:3]) for t in times],
+        "path_m": [_floats(point) for point in path],
     }
 
 
@@ -252,8 +260,7 @@ def timing_message(stamp_ns: int, report: TimingReport, window_s: float) -> Mess
 
 def cube(center: Vector, size: Vector, yaw_rad: float, rgba: Vector) -> Message:
     """A ``CubePrimitive`` turned by ``yaw_rad`` about z."""
-    quat = (0.0, 0.0, math.sin(yaw_rad / 2), math.cos(yaw_rad / 2))
-    return {"pose": _pose(center, quat), "size": _xyz(size), "color": _color(rgba)}
+    return {"pose": _pose(center, yaw_to_quat(yaw_rad)), "size": _xyz(size), "color": _color(rgba)}
 
 
 def sphere(center: Vector, diameter_m: float, rgba: Vector) -> Message:
@@ -302,8 +309,7 @@ def scene_update(stamp_ns: int, entities: dict[str, dict[str, list[Message]]]) -
 
 def plan_scene(stamp_ns: int, plan: PiecewisePolynomial, target: np.ndarray) -> Message:
     """``foxglove.SceneUpdate`` of a plan's path and its target, for the 3D panel."""
-    times = np.linspace(0.0, plan.duration_s, PLAN_PATH_SAMPLES)
-    path = np.array([plan.evaluate(float(t))[:3] for t in times])
+    _, path = plan_path(plan)
     return scene_update(
         stamp_ns,
         {

@@ -7,26 +7,34 @@ from typing import Any
 
 import numpy as np
 
+from flightlog.messages import LOG_LEVELS
 from flightlog.reader import FlightLog
 
 NAVIGATE_EVENT = "navigate"
 OUTCOMES = ("reached", "collided", "timeout")
 
 
-def positions(log: FlightLog, topic: str = "/vehicle/pose") -> tuple[np.ndarray, np.ndarray]:
-    """Times (N,) and positions (N, 3) of a pose topic."""
+def poses(
+    log: FlightLog, topic: str = "/vehicle/pose"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Times (N,), positions (N, 3) and quaternions (N, 4) of a pose topic."""
     rows = log.messages(topic)
     times = np.array([row.t_s for row in rows])
-    points = np.array(
-        [[row.data["pose"]["position"][axis] for axis in "xyz"] for row in rows]
-    ).reshape(-1, 3)
+    points = np.array([[row.data["pose"]["position"][k] for k in "xyz"] for row in rows])
+    quats = np.array([[row.data["pose"]["orientation"][k] for k in "xyzw"] for row in rows])
+    return times, points.reshape(-1, 3), quats.reshape(-1, 4)
+
+
+def positions(log: FlightLog, topic: str = "/vehicle/pose") -> tuple[np.ndarray, np.ndarray]:
+    """Times (N,) and positions (N, 3) of a pose topic."""
+    times, points, _ = poses(log, topic)
     return times, points
 
 
 def events(log: FlightLog) -> list[dict[str, Any]]:
-    """Every event: ``{"t_s", "kind", "level", "detail"}``, times from the first message."""
+    """Every event: ``{"t_s", "kind", "level", "detail"}``, times from the recording's start."""
     origin_s = _origin_s(log)
-    levels = {1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
+    levels = {value: name for name, value in LOG_LEVELS.items()}
     return [
         {
             "t_s": round(row.t_s - origin_s, 4),

@@ -9,10 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def focal_px(width_px: int, horizontal_fov_deg: float) -> float:
-    """Focal length in pixels of a pinhole camera with square pixels."""
-    return width_px / (2.0 * np.tan(np.radians(horizontal_fov_deg) / 2.0))
+from flight.camera_config import focal_px
 
 
 def points_from_depth(depth_m: np.ndarray, horizontal_fov_deg: float) -> np.ndarray:

@@ -218,23 +218,18 @@ def train_model(
     samples = load_samples(files)
     goal, velocity = samples.goal_heading_m, samples.velocity_heading_mps
     yaw_rate, targets = samples.yaw_rate_radps, samples.expert_waypoint
-    features = cached_features(encoder, name, data_dir, files)
-    state = state_vector(goal, velocity, yaw_rate)
+    plain_state = state_vector(goal, velocity, yaw_rate)
     validation = validation_mask(samples, val_fraction, seed)
-    if mirror:
-        features = np.concatenate([features, cached_features(encoder, name, data_dir, files, True)])
-        state = np.concatenate([state, state_vector(*mirror_inputs(goal, velocity, yaw_rate))])
-        targets = np.concatenate([targets, mirror_waypoints(targets)])
-        validation = np.concatenate([validation, validation])
-    plain = slice(0, len(samples))  # the unmirrored samples, seen again in new looks
-    plain_state, plain_targets, plain_validation = state[plain], targets[plain], validation[plain]
-    for look in range(1, colour_copies + 1):
-        features = np.concatenate(
-            [features, cached_features(encoder, name, data_dir, files, look=look)]
-        )
-        state = np.concatenate([state, plain_state])
-        targets = np.concatenate([targets, plain_targets])
-        validation = np.concatenate([validation, plain_validation])
+    # Every sample as recorded, mirrored, and in each recoloured look: (mirrored, look).
+    views = [(False, 0), *([(True, 0)] if mirror else [])]
+    views += [(False, look) for look in range(1, colour_copies + 1)]
+    mirrored_state = state_vector(*mirror_inputs(goal, velocity, yaw_rate))
+    features = np.concatenate(
+        [cached_features(encoder, name, data_dir, files, flip, look) for flip, look in views]
+    )
+    state = np.concatenate([mirrored_state if flip else plain_state for flip, _ in views])
+    targets = np.concatenate([mirror_waypoints(targets) if flip else targets for flip, _ in views])
+    validation = np.concatenate([validation] * len(views))
     decoder, history = train_decoder(features, state, targets, validation, epochs, seed, config)
     manifest = read_manifest(data_dir)
     metadata: dict[str, Any] = {

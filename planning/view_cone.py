@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flight.frames import pitch_matrix
 from flight.types import Waypoint
 
 STAY_RADIUS_M = 0.02
@@ -83,9 +84,7 @@ class ClippedWaypoint:
 
 def _camera_axes(cone: ViewCone) -> np.ndarray:
     """Rotation (3x3) whose columns are the camera's x, y, z axes in the heading frame."""
-    pitch = math.radians(cone.camera_pitch_deg)
-    c, s = math.cos(pitch), math.sin(pitch)
-    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+    return pitch_matrix(cone.camera_pitch_deg)
 
 
 def in_view(points_heading: np.ndarray, cone: ViewCone) -> np.ndarray:

@@ -26,14 +26,9 @@ import numpy as np
 
 from flight.frames import wrap_angle
 from flight.types import Observation, Waypoint
-from flightlog.messages import decode_image
+from flightlog.messages import decode_image, stamp_key
 from flightlog.reader import FlightLog, read_log, recover
 from flightlog.summary import format_summary, navigation_span_s, positions, summarise
-
-
-def _key(message: dict[str, Any]) -> tuple[int, int]:
-    stamp = message["timestamp"]
-    return int(stamp["sec"]), int(stamp["nsec"])
 
 
 def _flown(step: dict[str, Any]) -> np.ndarray:
@@ -54,12 +49,12 @@ def rerun_perception(log: FlightLog, model: Path | None = None) -> dict[str, Any
         model or (recorded if recorded and Path(recorded).is_file() else SHIPPED_MODEL)
     )
     policy = LearnedPolicy(load_model(model_path))
-    images = {_key(row.data): row.data for row in log.messages("/policy/input")}
+    images = {stamp_key(row.data): row.data for row in log.messages("/policy/input")}
     origin_s, _ = navigation_span_s(log)
     steps = []
     for row in log.messages("/policy"):
         step = row.data
-        image = images.get(_key(step))
+        image = images.get(stamp_key(step))
         if image is None:
             continue
         waypoint = policy.waypoint(

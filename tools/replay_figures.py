@@ -14,9 +14,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from flight.frames import quat_to_matrix
-from flightlog.messages import BODY_FRAME, CAMERA_FRAME, decode_image
+from flightlog.messages import BODY_FRAME, CAMERA_FRAME, decode_image, stamp_key
 from flightlog.reader import FlightLog
-from flightlog.summary import navigation_span_s, positions
+from flightlog.summary import navigation_span_s, poses, positions
 
 VIDEO_SIDE_PX = 384
 PATH_COLOUR = "tab:blue"
@@ -128,15 +128,9 @@ def write_video(log: FlightLog, path: Path) -> int:
     calibration = log.messages("/camera/calibration")
     intrinsics = np.array(calibration[0].data["K"]).reshape(3, 3) if calibration else None
     mount = _camera_mount(log)
-    steps = {_stamp(row.data): row.data for row in log.messages("/policy")}
-    plans = {_stamp(row.data): row.data for row in log.messages("/plan")}
-    times, points = positions(log)
-    quats = np.array(
-        [
-            [row.data["pose"]["orientation"][k] for k in "xyzw"]
-            for row in log.messages("/vehicle/pose")
-        ]
-    )
+    steps = {stamp_key(row.data): row.data for row in log.messages("/policy")}
+    plans = {stamp_key(row.data): row.data for row in log.messages("/plan")}
+    times, points, quats = poses(log)
     span_s = images[-1].t_s - images[0].t_s
     fps = max(1.0, (len(images) - 1) / span_s) if span_s > 0 else 1.0
     path = Path(path)
@@ -151,7 +145,7 @@ def write_video(log: FlightLog, path: Path) -> int:
             rgb = decode_image(row.data)
             scale = VIDEO_SIDE_PX / rgb.shape[1]
             frame = cv2.resize(rgb[..., ::-1], (VIDEO_SIDE_PX, VIDEO_SIDE_PX))
-            key = _stamp(row.data)
+            key = stamp_key(row.data)
             if intrinsics is not None and mount is not None and len(times):
                 index = int(np.clip(np.searchsorted(times, row.t_s), 0, len(times) - 1))
                 world_to_camera = _world_to_camera(points[index], quats[index], mount)
@@ -173,10 +167,6 @@ def write_video(log: FlightLog, path: Path) -> int:
     finally:
         writer.release()
     return len(images)
-
-
-def _stamp(message: dict) -> tuple[int, int]:
-    return int(message["timestamp"]["sec"]), int(message["timestamp"]["nsec"])
 
 
 def _camera_mount(log: FlightLog) -> np.ndarray | None:
