@@ -83,6 +83,5 @@ def start_flight_log(
     def record_truth(now_s: float, _: VehicleState) -> None:
         truth = world.pose_source.latest()
         recorder.pose("/sim/pose", now_s, truth.position_m, truth.quat_xyzw)
-        return None
 
     return recorder, record_truth
