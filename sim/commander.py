@@ -136,7 +136,7 @@ class Commander:
         Returns:
             Whether the command was accepted (not while locked or streaming).
         """
-        start = self._high_level_start(now_s, state)
+        start = self.high_level_start(now_s, state)
         target = np.append(start.position_m[:2], [height_m, start.yaw_rad])
         return self._follow(start, target, duration_s, now_s, stop_at_end=False)
 
@@ -148,7 +148,7 @@ class Commander:
         Returns:
             Whether the command was accepted (not while locked or streaming).
         """
-        start = self._high_level_start(now_s, state)
+        start = self.high_level_start(now_s, state)
         return self._follow(start, np.asarray(target, dtype=float), duration_s, now_s, False)
 
     def land(self, height_m: float, duration_s: float, now_s: float, state: VehicleState) -> bool:
@@ -157,7 +157,7 @@ class Commander:
         Returns:
             Whether the command was accepted (not while locked or streaming).
         """
-        start = self._high_level_start(now_s, state)
+        start = self.high_level_start(now_s, state)
         target = np.append(start.position_m[:2], [height_m, start.yaw_rad])
         return self._follow(start, target, duration_s, now_s, stop_at_end=True)
 
@@ -186,7 +186,14 @@ class Commander:
             return setpoint_from_flat(self._plan.sample(elapsed_s))
         return None
 
-    def _high_level_start(self, now_s: float, state: VehicleState) -> FlatState:
+    def plan_finished(self, now_s: float) -> bool:
+        """Whether the high-level commander has reached the end of its plan."""
+        if self._mode is not CommanderMode.HIGH_LEVEL or self._plan is None:
+            return False
+        return now_s - self._plan_start_s >= self._plan.duration_s
+
+    def high_level_start(self, now_s: float, state: VehicleState) -> FlatState:
+        """Where a new high-level plan starts: on the plan being flown, or at rest at ``state``."""
         if self._mode is CommanderMode.HIGH_LEVEL and self._plan is not None:
             return self._plan.sample(now_s - self._plan_start_s)
         return FlatState.at_rest(state.position_m, quat_to_yaw(state.quat_xyzw))
@@ -199,10 +206,20 @@ class Commander:
         now_s: float,
         stop_at_end: bool,
     ) -> bool:
+        return self.fly_plan(
+            plan_segment(start, target, duration_s, EndCondition.REST), now_s, stop_at_end
+        )
+
+    def fly_plan(self, plan: PiecewisePolynomial, now_s: float, stop_at_end: bool = False) -> bool:
+        """Follow ``plan`` from now (as the high-level commander's ``start_trajectory``).
+
+        Returns:
+            Whether it was accepted (not while locked or streaming).
+        """
         self._run_watchdog(now_s)
         if self._mode in (CommanderMode.LOCKED, CommanderMode.STREAMING, CommanderMode.LEVEL_HOLD):
             return False
-        self._plan = plan_segment(start, target, duration_s, EndCondition.REST)
+        self._plan = plan
         self._plan_start_s = now_s
         self._stop_at_plan_end = stop_at_end
         self._mode = CommanderMode.HIGH_LEVEL

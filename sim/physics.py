@@ -3,17 +3,28 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 import pybullet as p
 
-from flight.types import VehicleState
+from flight.types import FullStateSetpoint, VehicleState
 from sim.commander import Commander
 from sim.controller import GeometricController
 from sim.quadrotor import SimulatedCrazyflie
 from sim.vehicle_params import GRAVITY_MPS2, VehicleParams
 
 _MOTORS_OFF_N = (0.0, 0.0, 0.0, 0.0)
+
+
+class Onboard(Protocol):
+    """Firmware between the commander and the controller (estimator, supervisor)."""
+
+    def control_input(
+        self, now_s: float, truth: VehicleState
+    ) -> tuple[FullStateSetpoint | None, VehicleState]:
+        """The setpoint to track (None: motors off) and the state estimate to track it on."""
+        ...
 
 
 class Physics:
@@ -23,8 +34,9 @@ class Physics:
     -> motors, then one fixed PyBullet step. The vehicle starts at rest on the floor at
     the origin with the motors off; the commander idles until a setpoint arrives.
 
-    Differs from hardware: the controller sees the ground truth (no estimator, sensor
-    noise or latency) and runs at the physics rate.
+    Differs from hardware: unless :attr:`onboard` firmware estimates the state, the
+    controller sees the ground truth (no estimator, sensor noise or latency); it runs at
+    the physics rate.
     """
 
     def __init__(self, params: VehicleParams, physics_hz: float = 500.0, gui: bool = False) -> None:
@@ -58,6 +70,8 @@ class Physics:
         self._controller = GeometricController(params)
         self._steps = 0
         self._motors_running = False
+        self.onboard: Onboard | None = None
+        """Firmware that replaces "commander setpoint on the true state" (sim.sitl)."""
 
     @property
     def client(self) -> int:
@@ -118,7 +132,10 @@ class Physics:
         """Advance one physics step: commander -> controller -> motors -> PyBullet."""
         now_s = self.time_s
         state = self._vehicle.state(now_s)
-        setpoint = self._commander.active_setpoint(now_s, state)
+        if self.onboard is None:
+            setpoint = self._commander.active_setpoint(now_s, state)
+        else:
+            setpoint, state = self.onboard.control_input(now_s, state)
         if setpoint is None:
             if self._motors_running:
                 self._controller.reset()

@@ -67,6 +67,11 @@ class SimulatedCrazyflie:
         self._rotation: list[list[float]] = []
 
     @property
+    def params(self) -> VehicleParams:
+        """The vehicle's parameters."""
+        return self._params
+
+    @property
     def body_id(self) -> int:
         """The PyBullet body id of the vehicle."""
         return self._body_id

@@ -1,0 +1,487 @@
+"""The onboard side of the simulated Crazyflie: supervisor, estimator, commanders, battery.
+
+:class:`SimFirmware` sits between the radio (``sim.sitl.radio``, which decodes packets
+into its methods) and the physics: every physics step asks it for the setpoint and the
+state estimate the controller works on. The commander semantics (streaming priority,
+the 500 ms and 2 s setpoint watchdogs, the high-level planner) are
+:class:`sim.commander.Commander`'s; this adds what the firmware's supervisor does:
+
+- arming (``require_arming``: the Crazyflie 2.1 Brushless and firmware built with
+  ``CONFIG_MOTORS_REQUIRE_ARMING``; otherwise the vehicle arms itself);
+- the emergency stop, and its watchdog (once pinged, a ping every 1 s or it stops);
+- tumble detection (tilted beyond about 57 degrees for 0.5 s: crashed, motors off, until
+  a crash-recovery request while upright);
+- ``supervisor.info`` and the ``sys`` log bits.
+
+All methods take the simulated time; the caller holds the lock shared with the physics.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+
+from flight.frames import quat_to_roll_pitch_yaw, quat_to_yaw, tilt_rad, yaw_to_quat
+from flight.types import FullStateSetpoint, VehicleState
+from planning.polynomial import N_COEFFS, Piece, PiecewisePolynomial
+from sim.backends import TUMBLE_TILT_RAD
+from sim.physics import Physics
+from sim.sitl.battery import Battery
+from sim.sitl.estimator import ExternalPoseEstimator
+from sim.sitl.toc import PARAM_DEFAULTS
+
+ESTOP_WATCHDOG_S = 1.0
+"""Firmware ``DEFAULT_EMERGENCY_STOP_WATCHDOG_TIMEOUT``."""
+IS_FLYING_HYSTERESIS_S = 2.0
+TUMBLE_S = 0.5
+ESTIMATOR_KALMAN = 2
+TRAJECTORY_MEMORY_BYTES = 4096
+POLY4D_FORMAT = "<33f"
+POLY4D_BYTES = struct.calcsize(POLY4D_FORMAT)
+MEMORY_ERROR = 5  # EIO
+SUPERVISOR_BITS = (
+    "can_be_armed",
+    "is_armed",
+    "auto_armed",
+    "can_fly",
+    "is_flying",
+    "is_tumbled",
+    "is_locked",
+    "is_crashed",
+    "hl_control_active",
+    "hl_traj_finished",
+    "hl_control_disabled",
+)
+"""``supervisor.info`` bits, bit 0 first (``supervisor.c``)."""
+FULL_SCALE_PWM = 65535
+
+
+class SimFirmware:
+    """What the firmware does with the packets it receives, and what it logs."""
+
+    def __init__(
+        self, physics: Physics, rng: np.random.Generator, require_arming: bool = True
+    ) -> None:
+        self.physics = physics
+        physics.onboard = self
+        self.commander = physics.commander
+        self.params: dict[str, float | int] = dict(PARAM_DEFAULTS)
+        self.estimator = ExternalPoseEstimator(rng)
+        self.battery = Battery()
+        self.require_arming = require_arming
+        self.armed = not require_arming
+        self.crashed = False
+        self.console: list[str] = []
+        """Lines for the console port, taken by the radio."""
+        self.trajectory_memory = bytearray(TRAJECTORY_MEMORY_BYTES)
+        self.ext_pose: tuple[np.ndarray, np.ndarray | None] | None = None
+        self.target: FullStateSetpoint | None = None
+        self._trajectories: dict[int, tuple[int, int]] = {}
+        self._estop_deadline_s: float | None = None
+        self._last_motors_s = -math.inf
+        self._tilted_since_s: float | None = None
+        self._truth = physics.state()
+        self._estimate = self._truth
+        self._acceleration_mps2 = np.zeros(3)
+        self._last_step_s = physics.time_s
+        self._velocity_reference: tuple[np.ndarray, float, float, np.ndarray, float] | None = None
+        self._reset_estimator()
+
+    # The physics hook.
+
+    def control_input(
+        self, now_s: float, truth: VehicleState
+    ) -> tuple[FullStateSetpoint | None, VehicleState]:
+        """One stabilizer step: estimator, battery, supervisor, then the commander."""
+        dt_s = now_s - self._last_step_s
+        self._last_step_s = now_s
+        if dt_s > 0.0:
+            self._acceleration_mps2 = (truth.velocity_mps - self._truth.velocity_mps) / dt_s
+        self._truth = truth
+        if self.is_flying(now_s):  # dead reckoning drifts in flight (on the ground it rests)
+            self.estimator.predict(dt_s)
+        self.battery.step(dt_s, float(np.sum(self.physics.vehicle.motor_thrusts_n)))
+        if self.params["kalman.resetEstimation"]:
+            self._reset_estimator()
+            self.params["kalman.resetEstimation"] = 0
+        self._supervise(now_s, truth)
+        self._estimate = self.estimator.estimate(truth)
+        setpoint = self.commander.active_setpoint(now_s, self._estimate)
+        if not self.can_fly:
+            setpoint = None
+        if setpoint is not None:
+            self._last_motors_s = now_s
+        self.target = setpoint
+        return setpoint, self._estimate
+
+    # Supervisor.
+
+    @property
+    def locked(self) -> bool:
+        """Motors stopped until a reboot (watchdog timeout or emergency stop)."""
+        return self.commander.locked
+
+    @property
+    def tumbled(self) -> bool:
+        """Tilted beyond the tumble angle now."""
+        return tilt_rad(self._truth.quat_xyzw) > TUMBLE_TILT_RAD
+
+    @property
+    def can_be_armed(self) -> bool:
+        return not (self.locked or self.crashed or self.tumbled)
+
+    @property
+    def can_fly(self) -> bool:
+        return self.armed and not (self.locked or self.crashed)
+
+    def is_flying(self, now_s: float) -> bool:
+        """Motors driven within the last 2 s (the firmware's hysteresis)."""
+        return now_s - self._last_motors_s < IS_FLYING_HYSTERESIS_S
+
+    def arm(self, do_arm: bool, now_s: float) -> tuple[bool, bool]:
+        """An arming (or disarming) request; (success, armed)."""
+        if do_arm and not self.can_be_armed:
+            return False, self.armed
+        if not do_arm:
+            self.commander.stop(now_s)
+        self.armed = do_arm or not self.require_arming
+        return True, self.armed
+
+    def recover(self, now_s: float) -> tuple[bool, bool]:
+        """A crash-recovery request; (success, recovered)."""
+        if not self.crashed or self.tumbled:
+            return not self.crashed, not self.crashed
+        self.crashed = False
+        self.armed = not self.require_arming
+        self.commander.stop(now_s)
+        self.console.append("SUP: crash recovery")
+        return True, True
+
+    def emergency_stop(self, now_s: float) -> None:
+        """Stop the motors and lock."""
+        if not self.locked:
+            self.console.append("SUP: emergency stop, locked")
+        self.commander.emergency_stop(now_s)
+
+    def emergency_stop_watchdog(self, now_s: float) -> None:
+        """A ping of the emergency-stop watchdog."""
+        self._estop_deadline_s = now_s + ESTOP_WATCHDOG_S
+
+    def supervisor_info(self, now_s: float) -> int:
+        """The ``supervisor.info`` bit field."""
+        flags = (
+            self.can_be_armed,
+            self.armed,
+            not self.require_arming,
+            self.can_fly,
+            self.is_flying(now_s),
+            self.tumbled,
+            self.locked,
+            self.crashed,
+            self.commander.mode.value == "high_level",
+            self.commander.plan_finished(now_s),
+            False,
+        )
+        return sum(1 << bit for bit, flag in enumerate(flags) if flag)
+
+    def reboot(self) -> None:
+        """As a power cycle: unlocked, disarmed, parameters and estimator reset."""
+        self.commander.reset_lock()
+        self.params = dict(PARAM_DEFAULTS)
+        self.armed = not self.require_arming
+        self.crashed = False
+        self._estop_deadline_s = None
+        self._velocity_reference = None
+        self._trajectories.clear()
+        self._reset_estimator()
+
+    def _supervise(self, now_s: float, truth: VehicleState) -> None:
+        if self._estop_deadline_s is not None and now_s > self._estop_deadline_s:
+            self._estop_deadline_s = None
+            self.console.append("SUP: emergency stop watchdog timeout")
+            self.emergency_stop(now_s)
+        if self.params["stabilizer.stop"]:
+            self.emergency_stop(now_s)
+        if tilt_rad(truth.quat_xyzw) <= TUMBLE_TILT_RAD or not self.params["supervisor.tmblChckEn"]:
+            self._tilted_since_s = None
+        elif self._tilted_since_s is None:
+            self._tilted_since_s = now_s
+        elif now_s - self._tilted_since_s > TUMBLE_S and self.is_flying(now_s) and not self.crashed:
+            self.crashed = True
+            self.commander.stop(now_s)
+            self.console.append("SUP: tumbled, crashed")
+
+    # Estimator.
+
+    def external_pose(self, position_m: np.ndarray, quat_xyzw: np.ndarray | None) -> None:
+        """A forwarded mocap position (``extpos``) or pose (``extpose``).
+
+        Only the Kalman estimator (``stabilizer.estimator`` 2) fuses it, as onboard.
+        """
+        self.ext_pose = (position_m, quat_xyzw)
+        if self.params["stabilizer.estimator"] != ESTIMATOR_KALMAN:
+            return
+        std_m = float(self.params["locSrv.extPosStdDev"])
+        self.estimator.correct_position(self._truth, position_m, std_m)
+        if quat_xyzw is not None:
+            std_rad = 2.0 * float(self.params["locSrv.extQuatStdDev"])
+            self.estimator.correct_yaw(self._truth, quat_to_yaw(quat_xyzw), std_rad)
+
+    def _reset_estimator(self) -> None:
+        initial = np.array([float(self.params[f"kalman.initial{axis}"]) for axis in "XYZ"])
+        self.estimator.reset(self._truth, initial, float(self.params["kalman.initialYaw"]))
+
+    # Streaming setpoints.
+
+    def stream(self, setpoint: FullStateSetpoint, now_s: float) -> None:
+        """A full-state or position setpoint."""
+        if self.can_fly:
+            self._velocity_reference = None
+            self.commander.set_setpoint(setpoint, now_s)
+
+    def stream_velocity(
+        self, velocity_mps: np.ndarray, yaw_rate_radps: float, z_m: float | None, now_s: float
+    ) -> None:
+        """A velocity (world) or hover setpoint (``z_m`` given), tracked by integrating a
+        position reference between packets."""
+        if not self.can_fly:
+            return
+        if self._velocity_reference is None:
+            start = self._estimate
+            position, yaw = start.position_m.copy(), quat_to_yaw(start.quat_xyzw)
+        else:
+            position, yaw, stamp_s, velocity, rate = self._velocity_reference
+            position = position + velocity * (now_s - stamp_s)
+            yaw += rate * (now_s - stamp_s)
+        velocity = np.array(velocity_mps, dtype=float)
+        if z_m is not None:
+            position[2], velocity[2] = z_m, 0.0
+        self._velocity_reference = (position, yaw, now_s, velocity, yaw_rate_radps)
+        setpoint = FullStateSetpoint(
+            position_m=position,
+            velocity_mps=velocity,
+            acceleration_mps2=np.zeros(3),
+            quat_xyzw=yaw_to_quat(yaw),
+            body_rates_radps=np.array([0.0, 0.0, yaw_rate_radps]),
+        )
+        self.commander.set_setpoint(setpoint, now_s)
+
+    def body_to_world(self, vx_mps: float, vy_mps: float) -> np.ndarray:
+        """A horizontal velocity in the estimate's heading frame, in the world frame."""
+        yaw = quat_to_yaw(self._estimate.quat_xyzw)
+        c, s = math.cos(yaw), math.sin(yaw)
+        return np.array([c * vx_mps - s * vy_mps, s * vx_mps + c * vy_mps, 0.0])
+
+    def stop(self, now_s: float) -> None:
+        """The stop setpoint: motors off."""
+        self._velocity_reference = None
+        self.commander.stop(now_s)
+
+    def notify_setpoint_stop(self, now_s: float) -> None:
+        """Streaming ends; the high-level commander takes over."""
+        self._velocity_reference = None
+        self.commander.notify_setpoint_stop(now_s)
+
+    # High-level commander.
+
+    def go_to(self, target: np.ndarray, relative: bool, duration_s: float, now_s: float) -> None:
+        """Fly to ``[x, y, z, yaw]`` (relative: from where the plan is now)."""
+        if not self.can_fly:
+            return
+        start = self.commander.high_level_start(now_s, self._estimate)
+        goal = np.array(target, dtype=float)
+        if relative:
+            goal += np.append(start.position_m, start.yaw_rad)
+        self.commander.go_to(
+            goal, self._duration_s(start.position_m, goal, duration_s), now_s, self._estimate
+        )
+
+    def takeoff(
+        self, height_m: float, yaw_rad: float | None, duration_s: float, now_s: float
+    ) -> None:
+        """Climb to ``height_m`` (absolute) keeping x and y; ``yaw_rad`` None keeps the yaw."""
+        start = self.commander.high_level_start(now_s, self._estimate)
+        yaw = start.yaw_rad if yaw_rad is None else yaw_rad
+        self.go_to(np.array([*start.position_m[:2], height_m, yaw]), False, duration_s, now_s)
+
+    def land(self, height_m: float, yaw_rad: float | None, duration_s: float, now_s: float) -> None:
+        """Descend to ``height_m`` and stop the motors there."""
+        if not self.can_fly:
+            return
+        start = self.commander.high_level_start(now_s, self._estimate)
+        goal = np.array([*start.position_m[:2], height_m, start.yaw_rad])
+        duration_s = self._duration_s(start.position_m, goal, duration_s, "hlCommander.vland")
+        self.commander.land(height_m, duration_s, now_s, self._estimate)
+
+    def high_level_stop(self, now_s: float) -> None:
+        """The high-level stop: motors off."""
+        if self.commander.mode.value == "high_level":
+            self.commander.stop(now_s)
+
+    def define_trajectory(self, trajectory_id: int, kind: int, offset: int, pieces: int) -> None:
+        """Name ``pieces`` Poly4D pieces at byte ``offset`` of the trajectory memory."""
+        if kind != 0:
+            self.console.append("HL: only poly4d trajectories are simulated")
+            return
+        if offset + pieces * POLY4D_BYTES > TRAJECTORY_MEMORY_BYTES or pieces < 1:
+            self.console.append(f"HL: trajectory {trajectory_id} does not fit the memory")
+            return
+        self._trajectories[trajectory_id] = (offset, pieces)
+
+    def start_trajectory(
+        self,
+        trajectory_id: int,
+        time_scale: float,
+        relative: bool,
+        relative_yaw: bool,
+        reverse: bool,
+        now_s: float,
+    ) -> None:
+        """Fly a defined trajectory, stretched in time by ``time_scale``."""
+        if not self.can_fly or trajectory_id not in self._trajectories or time_scale <= 0.0:
+            return
+        offset, count = self._trajectories[trajectory_id]
+        rows = [
+            struct.unpack_from(POLY4D_FORMAT, self.trajectory_memory, offset + i * POLY4D_BYTES)
+            for i in range(count)
+        ]
+        try:
+            pieces = [Piece(row[32] * time_scale, _scaled(row, time_scale)) for row in rows]
+        except ValueError as error:
+            self.console.append(f"HL: trajectory {trajectory_id}: {error}"[:30])
+            return
+        if reverse:
+            pieces = [Piece(piece.duration_s, _reversed(piece)) for piece in reversed(pieces)]
+        plan = PiecewisePolynomial(tuple(pieces))
+        start = self.commander.high_level_start(now_s, self._estimate)
+        shift = np.zeros(4)
+        first = plan.evaluate(0.0)
+        if relative:
+            shift[:3] = start.position_m - first[:3]
+        if relative_yaw:
+            shift[3] = start.yaw_rad - first[3]
+        if shift.any():
+            plan = PiecewisePolynomial(
+                tuple(Piece(p.duration_s, _shifted(p.coeffs, shift)) for p in plan.pieces)
+            )
+        self.commander.fly_plan(plan, now_s)
+
+    def write_memory(self, address: int, data: bytes) -> int:
+        """Write the trajectory memory; the status (0: done)."""
+        if address + len(data) > TRAJECTORY_MEMORY_BYTES:
+            return MEMORY_ERROR
+        self.trajectory_memory[address : address + len(data)] = data
+        return 0
+
+    def read_memory(self, address: int, length: int) -> tuple[int, bytes]:
+        """Read the trajectory memory; (status, data)."""
+        if address + length > TRAJECTORY_MEMORY_BYTES:
+            return MEMORY_ERROR, b""
+        return 0, bytes(self.trajectory_memory[address : address + length])
+
+    def _duration_s(
+        self,
+        start_m: np.ndarray,
+        goal: np.ndarray,
+        duration_s: float,
+        speed: str = "hlCommander.vtoff",
+    ) -> float:
+        if duration_s > 0.0:
+            return duration_s
+        distance_m = float(np.linalg.norm(goal[:3] - start_m))
+        return max(distance_m / max(float(self.params[speed]), 1e-3), 0.1)
+
+    # Logging.
+
+    def log_values(self, now_s: float) -> dict[str, float]:
+        """Every log variable's value now, by ``group.name``."""
+        estimate = self._estimate
+        roll, pitch, yaw = np.degrees(quat_to_roll_pitch_yaw(estimate.quat_xyzw))
+        vehicle = self.physics.vehicle
+        thrusts = vehicle.motor_thrusts_n / vehicle.params.max_thrust_per_motor_n
+        values: dict[str, float] = {}
+        for axis, position, velocity, accel in zip(
+            "xyz", estimate.position_m, estimate.velocity_mps, self._acceleration_mps2, strict=True
+        ):
+            values[f"stateEstimate.{axis}"] = position
+            values[f"stateEstimate.v{axis}"] = velocity
+            values[f"stateEstimate.a{axis}"] = accel / 9.81
+            values[f"stateEstimateZ.{axis}"] = round(position * 1000.0)
+        quat = estimate.quat_xyzw
+        values.update(
+            {
+                "stateEstimate.roll": roll,
+                "stateEstimate.pitch": -pitch,  # the firmware's legacy sign
+                "stateEstimate.yaw": yaw,
+                **{f"stateEstimate.q{axis}": q for axis, q in zip("xyzw", quat, strict=True)},
+                **{
+                    f"kalman.varP{axis.upper()}": var
+                    for axis, var in zip("xyz", self.estimator.variance_m2, strict=True)
+                },
+                "pm.vbat": self.battery.voltage_v,
+                "pm.vbatMV": round(self.battery.voltage_v * 1000.0),
+                "pm.batteryLevel": self.battery.level_percent,
+                "pm.state": self._power_state(),
+                "supervisor.info": self.supervisor_info(now_s),
+                "sys.canfly": int(self.can_fly),
+                "sys.isFlying": int(self.is_flying(now_s)),
+                "sys.isTumbled": int(self.tumbled),
+                "stabilizer.roll": roll,
+                "stabilizer.pitch": -pitch,
+                "stabilizer.yaw": yaw,
+                "stabilizer.thrust": float(np.mean(thrusts)) * FULL_SCALE_PWM,
+                **{
+                    f"motor.m{i + 1}": round(min(max(t, 0.0), 1.0) * FULL_SCALE_PWM)
+                    for i, t in enumerate(thrusts)
+                },
+                "radio.rssi": 40,
+                "radio.isConnected": 1,
+            }
+        )
+        target = self.target
+        if target is not None:
+            for axis, position, velocity in zip(
+                "xyz", target.position_m, target.velocity_mps, strict=True
+            ):
+                values[f"ctrltarget.{axis}"] = position
+                values[f"ctrltarget.v{axis}"] = velocity
+            values["ctrltarget.yaw"] = math.degrees(quat_to_yaw(target.quat_xyzw))
+        if self.ext_pose is not None:
+            position, ext_quat = self.ext_pose
+            for axis, value in zip("xyz", position, strict=True):
+                values[f"locSrv.{axis}"] = value
+            if ext_quat is not None:
+                for axis, value in zip("xyzw", ext_quat, strict=True):
+                    values[f"locSrv.q{axis}"] = value
+        return values
+
+    def _power_state(self) -> int:
+        volts = self.battery.voltage_v
+        if volts < float(self.params["pm.criticalLowVoltage"]):
+            return 4  # shutdown
+        if volts < float(self.params["pm.lowVoltage"]):
+            return 3  # low power
+        return 0  # on battery
+
+
+def _scaled(row: tuple[float, ...], time_scale: float) -> np.ndarray:
+    """Poly4D coefficients (x, y, z, yaw rows) of p(t / time_scale)."""
+    coeffs = np.array(row[:32], dtype=float).reshape(4, N_COEFFS)
+    return coeffs / time_scale ** np.arange(N_COEFFS)
+
+
+def _reversed(piece: Piece) -> np.ndarray:
+    """Coefficients of p(T - t) for a piece p of duration T."""
+    rows = []
+    for row in piece.coeffs:
+        composed = np.polynomial.Polynomial(row)(np.polynomial.Polynomial([piece.duration_s, -1.0]))
+        rows.append(np.pad(composed.coef, (0, N_COEFFS - len(composed.coef))))
+    return np.array(rows)
+
+
+def _shifted(coeffs: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    shifted = np.array(coeffs)
+    shifted[:, 0] += shift
+    return shifted

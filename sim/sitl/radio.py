@@ -1,0 +1,488 @@
+"""The simulated Crazyflie's radio: a UDP peer that unmodified cflib connects to.
+
+``udp://HOST:PORT`` carries one CRTP packet per datagram. Every request cflib makes
+while connecting gets exactly the reply the firmware sends (cflib's UDP link never
+resends, so one missing reply stalls it forever); see ``../shared/REFERENCE.md`` and
+cflib's own sources. Replies go to the address a request came from. The services:
+
+- link (port 15): echo, the "Bitcraze Crazyflie" source string, and the scan probe;
+- platform (13): protocol version 12, firmware version, device type "CF21", legacy
+  arming and crash recovery;
+- log (5): the TOC, blocks created, started at their period, stopped and deleted, data
+  sent at the requested period with the 24-bit millisecond timestamp;
+- parameters (2): the TOC, reads, writes (echoed), set by name, default values;
+- memory (4): one trajectory memory (4096 bytes) for Poly4D pieces;
+- localization (6): ``extpos``, ``extpose``, emergency stop and its watchdog;
+- commanders (3, 7, 8): the stop, full-state, position, velocity and hover setpoints,
+  notify-setpoint-stop, and the high-level takeoff, land, go_to, stop, define and
+  start trajectory;
+- supervisor (9): state bits, arming, crash recovery, emergency stop and its watchdog;
+- console (0): the firmware's messages.
+
+Faults: ``radio-loss`` drops that share of the setpoint, pose and log-data packets
+(what the radio's retries would not save); ``link-cut`` drops every packet both ways;
+``battery-sag`` lowers the battery voltage.
+"""
+
+from __future__ import annotations
+
+import math
+import select
+import socket
+import struct
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flight.types import FullStateSetpoint
+from sim.sitl.crtp import MAX_PAYLOAD_BYTES, Packet, Port, decompress_quaternion
+from sim.sitl.faults import FaultSchedule
+from sim.sitl.firmware import SUPERVISOR_BITS, SimFirmware
+from sim.sitl.toc import LOG_FORMATS, LOG_TOC, PARAM_DEFAULTS, PARAM_TOC, Toc
+
+PROTOCOL_VERSION = 12
+FIRMWARE_VERSION = "2025.02+sitl"
+DEVICE_TYPE = "CF21"
+LINK_SOURCE = b"Bitcraze Crazyflie".ljust(MAX_PAYLOAD_BYTES, b"\0")
+LOG_MAX_BLOCKS = 16
+LOG_MAX_OPS = 128
+LOG_MAX_BYTES = 26
+ENOENT, E2BIG, ENOMEM, EEXIST = 2, 7, 12, 17
+TRAJECTORY_MEMORY_TYPE = 0x12
+LOSSY_PORTS = (Port.COMMANDER, Port.GENERIC_COMMANDER, Port.LOCALIZATION)
+IDLE_WAIT_S = 0.05
+DEG = math.pi / 180.0
+
+
+@dataclass
+class LogBlock:
+    """A log block: its variables (TOC id, fetch type id) and its period."""
+
+    variables: list[tuple[int, int]] = field(default_factory=list)
+    period_s: float = 0.0
+    next_due_s: float = math.inf
+
+    @property
+    def size_bytes(self) -> int:
+        return sum(struct.calcsize(LOG_FORMATS[kind]) for _, kind in self.variables)
+
+
+class RadioLink:
+    """Serves one simulated Crazyflie on a UDP port until stopped."""
+
+    def __init__(
+        self,
+        firmware: SimFirmware,
+        lock: threading.Lock,
+        host: str,
+        port: int,
+        faults: FaultSchedule,
+        rng: np.random.Generator,
+    ) -> None:
+        self._firmware = firmware
+        self._lock = lock
+        self._faults = faults
+        self._rng = rng
+        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._socket.bind((host, port))
+        self._client: tuple[str, int] | None = None
+        self._blocks: dict[int, LogBlock] = {}
+        self.counters = {"packets_in": 0, "packets_lost": 0, "toc_items_sent": 0, "log_packets": 0}
+        """What the link has seen (for tests and ``status``)."""
+        self._handlers: dict[int, Callable[[Packet, float], list[Packet]]] = {
+            Port.LINK: self._link,
+            Port.PLATFORM: self._platform,
+            Port.LOG: self._log,
+            Port.PARAM: self._param,
+            Port.MEM: self._memory,
+            Port.LOCALIZATION: self._localization,
+            Port.COMMANDER: self._legacy_commander,
+            Port.GENERIC_COMMANDER: self._generic_commander,
+            Port.HIGH_LEVEL: self._high_level,
+            Port.SUPERVISOR: self._supervisor,
+        }
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """The bound host and port."""
+        host, port = self._socket.getsockname()[:2]
+        return str(host), int(port)
+
+    def serve(self, stop: threading.Event) -> None:
+        """Answer packets and send log data until ``stop`` is set; then close the socket."""
+        try:
+            while not stop.is_set():
+                now = time.monotonic()
+                due_s = min([now + IDLE_WAIT_S, *(b.next_due_s for b in self._blocks.values())])
+                wait_s = max(0.0, due_s - now)
+                readable, _, _ = select.select([self._socket], [], [], wait_s)
+                if readable:
+                    datagram, sender = self._socket.recvfrom(256)
+                    self._receive(datagram, sender)
+                self._send_logs()
+                self._send_console()
+        finally:
+            self._socket.close()
+
+    def _now_s(self) -> float:
+        return self._firmware.physics.time_s
+
+    def _faulty(self, kind: str) -> bool:
+        fault = self._faults.active(kind, self._now_s())
+        if fault is None:
+            return False
+        return kind == "link-cut" or self._rng.uniform(0.0, 100.0) < fault.number("percent")
+
+    def _send(self, packet: Packet) -> None:
+        if self._client is not None and not self._faulty("link-cut"):
+            self._socket.sendto(packet.encode(), self._client)
+
+    def _receive(self, datagram: bytes, sender: tuple[str, int]) -> None:
+        if not datagram:
+            return
+        packet = Packet.decode(datagram)
+        if packet.port == Port.LINK and packet.channel == 3:  # the scan's null packet
+            self._socket.sendto(Packet(Port.LINK, 3, b"").encode(), sender)
+            return
+        if self._faulty("link-cut") or (packet.port in LOSSY_PORTS and self._faulty("radio-loss")):
+            self.counters["packets_lost"] += 1
+            return
+        self._client = sender
+        self.counters["packets_in"] += 1
+        handler = self._handlers.get(packet.port)
+        if handler is None or (not packet.data and packet.port != Port.LINK):
+            return
+        with self._lock:
+            replies = handler(packet, self._now_s())
+        for reply in replies:
+            self._socket.sendto(reply.encode(), sender)
+
+    # Link and platform.
+
+    def _link(self, packet: Packet, now_s: float) -> list[Packet]:
+        if packet.channel == 0:
+            return [packet]  # echo
+        if packet.channel == 1:
+            return [Packet(Port.LINK, 1, LINK_SOURCE)]
+        return []
+
+    def _platform(self, packet: Packet, now_s: float) -> list[Packet]:
+        command = packet.data[0]
+        if packet.channel == 1:
+            answers = {
+                0: struct.pack("<i", PROTOCOL_VERSION),
+                1: FIRMWARE_VERSION.encode(),
+                2: DEVICE_TYPE.encode(),
+            }
+            return [Packet(Port.PLATFORM, 1, bytes([command]) + answers.get(command, b""))]
+        if packet.channel == 0 and command == 1 and len(packet.data) >= 2:
+            success, armed = self._firmware.arm(bool(packet.data[1]), now_s)
+            return [Packet(Port.PLATFORM, 0, bytes([1, success, armed]))]
+        if packet.channel == 0 and command == 2:
+            success, recovered = self._firmware.recover(now_s)
+            return [Packet(Port.PLATFORM, 0, bytes([2, success, recovered]))]
+        return [packet]
+
+    # TOCs, log and parameters.
+
+    def _toc(self, port: Port, toc: Toc, packet: Packet, info_tail: bytes = b"") -> list[Packet]:
+        command = packet.data[0]
+        if command == 3:  # CMD_TOC_INFO_V2
+            return [Packet(port, 0, bytes([3]) + toc.info() + info_tail)]
+        if command == 2 and len(packet.data) >= 3:  # CMD_TOC_ITEM_V2
+            index = struct.unpack_from("<H", packet.data, 1)[0]
+            if index >= len(toc):
+                return []
+            self.counters["toc_items_sent"] += 1
+            return [Packet(port, 0, packet.data[:3] + toc.element(index))]
+        return []
+
+    def _log(self, packet: Packet, now_s: float) -> list[Packet]:
+        if packet.channel == 0:
+            return self._toc(Port.LOG, LOG_TOC, packet, bytes([LOG_MAX_BLOCKS, LOG_MAX_OPS]))
+        if packet.channel != 1:
+            return []
+        command, data = packet.data[0], packet.data
+        block_id = data[1] if len(data) > 1 else 0
+        status = 0
+        if command in (6, 7):  # create, append (V2)
+            status = self._define_block(command == 6, block_id, data[2:])
+        elif command in (3, 8):  # start (period in 10 ms), start V2 (period in ms)
+            block = self._blocks.get(block_id)
+            if block is None:
+                status = ENOENT
+            else:
+                period_ms = data[2] * 10 if command == 3 else struct.unpack_from("<H", data, 2)[0]
+                block.period_s = max(period_ms, 1) / 1000.0
+                block.next_due_s = time.monotonic() + block.period_s
+        elif command == 4:  # stop
+            block = self._blocks.get(block_id)
+            status = ENOENT if block is None else 0
+            if block is not None:
+                block.next_due_s = math.inf
+        elif command == 2:  # delete
+            status = 0 if self._blocks.pop(block_id, None) is not None else ENOENT
+        elif command == 5:  # reset
+            self._blocks.clear()
+        else:
+            return []
+        return [Packet(Port.LOG, 1, bytes([command, block_id, status]))]
+
+    def _define_block(self, create: bool, block_id: int, items: bytes) -> int:
+        if create:
+            if block_id in self._blocks:
+                return EEXIST
+            if len(self._blocks) >= LOG_MAX_BLOCKS:
+                return ENOMEM
+            block = LogBlock()
+        elif block_id in self._blocks:
+            block = self._blocks[block_id]
+        else:
+            return ENOENT
+        variables = list(block.variables)
+        for offset in range(0, len(items) - 2, 3):
+            kind, toc_id = items[offset] & 0x0F, struct.unpack_from("<H", items, offset + 1)[0]
+            if toc_id >= len(LOG_TOC) or kind not in LOG_FORMATS:
+                return ENOENT
+            variables.append((toc_id, kind))
+        candidate = LogBlock(variables)
+        if candidate.size_bytes > LOG_MAX_BYTES:
+            return E2BIG
+        self._blocks[block_id] = candidate
+        return 0
+
+    def _send_logs(self) -> None:
+        wall_s = time.monotonic()
+        due = [(i, b) for i, b in self._blocks.items() if b.next_due_s <= wall_s]
+        if not due:
+            return
+        with self._lock:
+            now_s = self._now_s()
+            values = self._firmware.log_values(now_s)
+        stamp_ms = int(now_s * 1000.0) & 0xFFFFFF
+        for block_id, block in due:
+            block.next_due_s += block.period_s
+            if block.next_due_s < wall_s:  # fell behind: skip, keep the cadence
+                block.next_due_s = wall_s + block.period_s
+            if self._faulty("radio-loss"):
+                self.counters["packets_lost"] += 1
+                continue
+            payload = bytes([block_id]) + stamp_ms.to_bytes(3, "little")
+            for toc_id, kind in block.variables:
+                payload += _pack(
+                    LOG_FORMATS[kind], values.get(LOG_TOC.entries[toc_id].full_name, 0)
+                )
+            self.counters["log_packets"] += 1
+            self._send(Packet(Port.LOG, 2, payload))
+
+    def _param(self, packet: Packet, now_s: float) -> list[Packet]:
+        data = packet.data
+        if packet.channel == 0:
+            return self._toc(Port.PARAM, PARAM_TOC, packet)
+        if packet.channel in (1, 2) and len(data) >= 2:
+            param_id = struct.unpack_from("<H", data)[0]
+            if param_id >= len(PARAM_TOC):
+                return [Packet(Port.PARAM, packet.channel, data[:2] + bytes([ENOENT]))]
+            entry = PARAM_TOC.entries[param_id]
+            if packet.channel == 1:
+                value = _pack(entry.struct_format, self._firmware.params[entry.full_name])
+                return [Packet(Port.PARAM, 1, data[:2] + b"\0" + value)]
+            if entry.read_only:
+                return []  # the firmware does not answer writes to read-only parameters
+            size = struct.calcsize(entry.struct_format)
+            if len(data) < 2 + size:
+                return []
+            value = struct.unpack_from(entry.struct_format, data, 2)[0]
+            self._firmware.params[entry.full_name] = value
+            return [Packet(Port.PARAM, 2, data[: 2 + size])]
+        if packet.channel == 3 and data[0] == 0:  # set by name
+            return self._set_by_name(data)
+        if packet.channel == 3 and data[0] == 8 and len(data) >= 3:  # default value V2
+            param_id = struct.unpack_from("<H", data, 1)[0]
+            if param_id >= len(PARAM_TOC):
+                return [Packet(Port.PARAM, 3, data[:3] + bytes([ENOENT]))]
+            entry = PARAM_TOC.entries[param_id]
+            value = _pack(entry.struct_format, PARAM_DEFAULTS[entry.full_name])
+            return [Packet(Port.PARAM, 3, data[:3] + b"\0" + value)]
+        return []
+
+    def _set_by_name(self, data: bytes) -> list[Packet]:
+        parts = data[1:].split(b"\0", 2)
+        if len(parts) < 3 or not parts[2]:
+            return []
+        name = f"{parts[0].decode(errors='replace')}.{parts[1].decode(errors='replace')}"
+        echo = data[: len(parts[0]) + len(parts[1]) + 3]
+        try:
+            entry = PARAM_TOC.entries[PARAM_TOC.id_of(name)]
+        except KeyError:
+            return [Packet(Port.PARAM, 3, echo + bytes([ENOENT]))]
+        raw = parts[2][1:]
+        if entry.read_only or len(raw) < struct.calcsize(entry.struct_format):
+            return [Packet(Port.PARAM, 3, echo + bytes([ENOENT]))]
+        self._firmware.params[name] = struct.unpack_from(entry.struct_format, raw)[0]
+        return [Packet(Port.PARAM, 3, echo + b"\0")]
+
+    # Memory.
+
+    def _memory(self, packet: Packet, now_s: float) -> list[Packet]:
+        data = packet.data
+        if packet.channel == 0:
+            if data[0] == 1:  # number of memories
+                return [Packet(Port.MEM, 0, bytes([1, 1]))]
+            if data[0] == 2 and len(data) >= 2:  # details
+                if data[1] != 0:
+                    return [Packet(Port.MEM, 0, data[:2])]
+                size = struct.pack("<I", len(self._firmware.trajectory_memory))
+                return [
+                    Packet(Port.MEM, 0, bytes([2, 0, TRAJECTORY_MEMORY_TYPE]) + size + bytes(8))
+                ]
+            return []
+        if len(data) < 5:
+            return []
+        memory_id, address = struct.unpack_from("<BI", data)
+        header = data[:5]
+        if packet.channel == 1 and len(data) >= 6:
+            status, content = self._firmware.read_memory(address, data[5])
+            return [Packet(Port.MEM, 1, header + bytes([status]) + content)]
+        if packet.channel == 2:
+            status = self._firmware.write_memory(address, data[5:]) if memory_id == 0 else ENOENT
+            return [Packet(Port.MEM, 2, header + bytes([status]))]
+        return []
+
+    # Localization, commanders and supervisor.
+
+    def _localization(self, packet: Packet, now_s: float) -> list[Packet]:
+        data = packet.data
+        if packet.channel == 0 and len(data) >= 12:
+            self._firmware.external_pose(np.array(struct.unpack_from("<fff", data)), None)
+        elif packet.channel == 1 and data[0] == 8 and len(data) >= 29:
+            values = struct.unpack_from("<7f", data, 1)
+            self._firmware.external_pose(np.array(values[:3]), np.array(values[3:]))
+        elif packet.channel == 1 and data[0] == 3:
+            self._firmware.emergency_stop(now_s)
+        elif packet.channel == 1 and data[0] == 4:
+            self._firmware.emergency_stop_watchdog(now_s)
+        return []
+
+    def _legacy_commander(self, packet: Packet, now_s: float) -> list[Packet]:
+        if packet.channel == 0 and len(packet.data) >= 14:
+            thrust = struct.unpack_from("<fffH", packet.data)[3]
+            if thrust == 0:
+                self._firmware.stop(now_s)
+            else:
+                self._firmware.console.append("CMD: attitude setpoints not simulated")
+        return []
+
+    def _generic_commander(self, packet: Packet, now_s: float) -> list[Packet]:
+        data, firmware = packet.data, self._firmware
+        if packet.channel == 1:
+            if data[0] == 0:  # notify setpoint stop
+                firmware.notify_setpoint_stop(now_s)
+            return []
+        kind = data[0]
+        if kind == 0:
+            firmware.stop(now_s)
+        elif kind == 6 and len(data) == 29:
+            firmware.stream(_full_state(data), now_s)
+        elif kind == 7 and len(data) >= 17:
+            x, y, z, yaw_deg = struct.unpack_from("<4f", data, 1)
+            firmware.stream(FullStateSetpoint.hover([x, y, z], yaw_deg * DEG), now_s)
+        elif kind == 8 and len(data) >= 17:
+            vx, vy, vz, yaw_rate_degps = struct.unpack_from("<4f", data, 1)
+            firmware.stream_velocity(np.array([vx, vy, vz]), yaw_rate_degps * DEG, None, now_s)
+        elif kind == 10 and len(data) >= 17:
+            vx, vy, yaw_rate_degps, z = struct.unpack_from("<4f", data, 1)
+            velocity = firmware.body_to_world(vx, vy)
+            firmware.stream_velocity(velocity, yaw_rate_degps * DEG, z, now_s)
+        else:
+            firmware.console.append(f"CMD: setpoint type {kind} not simulated")
+        return []
+
+    def _high_level(self, packet: Packet, now_s: float) -> list[Packet]:
+        data, firmware = packet.data, self._firmware
+        command = data[0]
+        if command in (7, 8) and len(data) >= 15:  # takeoff 2, land 2
+            _, _, height, yaw, use_current, duration = struct.unpack_from("<BBff?f", data)
+            go = firmware.takeoff if command == 7 else firmware.land
+            go(height, None if use_current else yaw, duration, now_s)
+        elif command == 3:
+            firmware.high_level_stop(now_s)
+        elif command == 12 and len(data) >= 24:  # go_to 2
+            _, _, relative, _, x, y, z, yaw, duration = struct.unpack_from("<BBBBfffff", data)
+            firmware.go_to(np.array([x, y, z, yaw]), bool(relative), duration, now_s)
+        elif command == 4 and len(data) >= 23:  # go_to (protocol < 8)
+            _, _, relative, x, y, z, yaw, duration = struct.unpack_from("<BBBfffff", data)
+            firmware.go_to(np.array([x, y, z, yaw]), bool(relative), duration, now_s)
+        elif command == 13 and len(data) >= 10:  # start trajectory 2
+            _, _, relative, relative_yaw, reverse, trajectory_id, scale = struct.unpack_from(
+                "<BBBBBBf", data
+            )
+            firmware.start_trajectory(
+                trajectory_id, scale, bool(relative), bool(relative_yaw), bool(reverse), now_s
+            )
+        elif command == 6 and len(data) >= 9:  # define trajectory
+            _, trajectory_id, _, kind, offset, pieces = struct.unpack_from("<BBBBIB", data)
+            firmware.define_trajectory(trajectory_id, kind, offset, pieces)
+        elif command != 0:  # 0: the deprecated group mask
+            firmware.console.append(f"HL: command {command} not simulated")
+        return []
+
+    def _supervisor(self, packet: Packet, now_s: float) -> list[Packet]:
+        data, firmware = packet.data, self._firmware
+        command = data[0]
+        if packet.channel == 0:
+            bits = firmware.supervisor_info(now_s)
+            if command == 0x0C:
+                return [Packet(Port.SUPERVISOR, 0, bytes([0x8C]) + struct.pack("<H", bits))]
+            if 1 <= command <= len(SUPERVISOR_BITS):
+                return [
+                    Packet(Port.SUPERVISOR, 0, bytes([0x80 | command, bits >> (command - 1) & 1]))
+                ]
+            return []
+        if command == 1 and len(data) >= 2:
+            success, armed = firmware.arm(bool(data[1]), now_s)
+            return [Packet(Port.SUPERVISOR, 1, bytes([0x81, success, armed]))]
+        if command == 2:
+            success, recovered = firmware.recover(now_s)
+            return [Packet(Port.SUPERVISOR, 1, bytes([0x82, success, recovered]))]
+        if command == 3:
+            firmware.emergency_stop(now_s)
+        elif command == 4:
+            firmware.emergency_stop_watchdog(now_s)
+        return []
+
+    def _send_console(self) -> None:
+        if not self._firmware.console:
+            return
+        with self._lock:
+            lines, self._firmware.console[:] = list(self._firmware.console), []
+        for line in lines:
+            text = (line + "\n").encode()
+            for start in range(0, len(text), MAX_PAYLOAD_BYTES):
+                self._send(Packet(Port.CONSOLE, 0, text[start : start + MAX_PAYLOAD_BYTES]))
+
+
+def _pack(fmt: str, value: float | int) -> bytes:
+    if fmt[-1] in "fe":
+        return struct.pack(fmt, float(value))
+    bits = struct.calcsize(fmt) * 8
+    integer = round(value)
+    if fmt[-1].islower():
+        integer = max(-(1 << (bits - 1)), min((1 << (bits - 1)) - 1, integer))
+    else:
+        integer = max(0, min((1 << bits) - 1, integer))
+    return struct.pack(fmt, integer)
+
+
+def _full_state(data: bytes) -> FullStateSetpoint:
+    """Decode a full-state setpoint as the firmware does (mm, mm/s, mm/s^2, mrad/s)."""
+    values = struct.unpack("<BhhhhhhhhhIhhh", data)
+    position = np.array(values[1:4]) / 1000.0
+    velocity = np.array(values[4:7]) / 1000.0
+    acceleration = np.array(values[7:10]) / 1000.0
+    quat = np.array(decompress_quaternion(values[10]))
+    rates = np.array(values[11:14]) / 1000.0
+    return FullStateSetpoint(position, velocity, acceleration, quat / np.linalg.norm(quat), rates)

@@ -1,0 +1,138 @@
+"""The real clients of the stand-ins (cflib, libmotioncapture) and a ``sim.sitl`` process."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import cflib.crtp
+import motioncapture
+from cflib.crazyflie import Crazyflie
+from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
+
+from flight.hardware_profile import SITL_PROFILE, load_flight_profile
+from sim.sitl.bus import ControlClient
+
+ROOT = Path(__file__).resolve().parents[2]
+PROFILE = load_flight_profile(SITL_PROFILE)
+URI = PROFILE.radio.uri
+CONTROL = "tcp://127.0.0.1:19871"
+READY_TIMEOUT_S = 90.0
+
+logging.basicConfig(level=logging.ERROR)  # cflib logs the errors its callbacks swallow
+cflib.crtp.init_drivers()
+
+
+class SitlProcess:
+    """``python -m sim.sitl`` in a subprocess of its own session."""
+
+    def __init__(self, log: Path, *args: str) -> None:
+        self.log = log
+        self._sink = log.open("w")
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "sim.sitl", *args],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=self._sink,
+            text=True,
+            start_new_session=True,
+        )
+        self.ready_line = self._wait_ready()
+
+    def _wait_ready(self) -> str:
+        lines: list[str] = []
+        reader = threading.Thread(target=lambda: lines.append(self.process.stdout.readline()))
+        reader.daemon = True
+        reader.start()
+        reader.join(READY_TIMEOUT_S)
+        if not lines or "sim.sitl ready" not in lines[0]:
+            self.process.kill()
+            raise RuntimeError(f"sim.sitl did not start: {self.log.read_text()[-2000:]}")
+        return lines[0]
+
+    def stop(self, timeout_s: float = 20.0) -> int:
+        """Ctrl+C, as a user would; the exit code."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+        try:
+            code = self.process.wait(timeout_s)
+        finally:
+            if self.process.poll() is None:
+                os.killpg(self.process.pid, signal.SIGKILL)
+            self._sink.close()
+        return code
+
+
+class Mocap:
+    """The real motioncapture client, read on its own thread; forwards to a Crazyflie."""
+
+    def __init__(self) -> None:
+        self.client = motioncapture.connect(
+            "optitrack",
+            {"hostname": PROFILE.mocap.host, "port_command": str(PROFILE.mocap.port_command)},
+        )
+        self.frames: list[tuple[float, Any]] = []
+        self.cf: Crazyflie | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self.client.waitForNextFrame()
+            body = self.client.rigidBodies.get(PROFILE.mocap.rigid_body)
+            self.frames.append((time.monotonic(), body))
+            cf = self.cf
+            if body is not None and cf is not None:
+                p, q = body.position, body.rotation
+                cf.extpos.send_extpose(p[0], p[1], p[2], q.x, q.y, q.z, q.w)
+
+    def since(self, start_s: float) -> list[tuple[float, Any]]:
+        return [frame for frame in list(self.frames) if frame[0] >= start_s]
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+
+
+@contextlib.contextmanager
+def connected(cache: Path | None = None) -> Iterator[Crazyflie]:
+    """A cflib connection to the simulated Crazyflie, parameters read."""
+    cf = Crazyflie(rw_cache=str(cache)) if cache else Crazyflie()
+    with SyncCrazyflie(URI, cf=cf) as scf:
+        scf.wait_for_params()
+        yield scf.cf
+
+
+@contextlib.contextmanager
+def flying_on_mocap(mocap: Mocap) -> Iterator[Crazyflie]:
+    """Connected, Kalman estimator fed by the mocap poses and converged, armed."""
+    with connected() as cf:
+        cf.param.set_value("stabilizer.estimator", 2)
+        mocap.cf = cf
+        try:
+            cf.param.set_value("kalman.resetEstimation", 1)
+            time.sleep(0.5)
+            cf.supervisor.send_arming_request(True)
+            time.sleep(0.2)
+            yield cf
+        finally:
+            mocap.cf = None
+
+
+def position(control: ControlClient) -> list[float]:
+    """The vehicle's true position."""
+    return control.request("status")["position_m"]
+
+
+def distance(a: list[float], b: list[float]) -> float:
+    return sum((x - y) ** 2 for x, y in zip(a, b, strict=True)) ** 0.5

@@ -1,0 +1,92 @@
+"""Plain cflib scripts fly the simulated Crazyflie on forwarded mocap poses."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from cflib.crazyflie.mem import MemoryElement, Poly4D
+from sitl_clients import Mocap, distance, flying_on_mocap, position
+
+from flight.types import FlatState
+from planning.minsnap import EndCondition, plan_segment
+from sim.sitl.bus import ControlClient
+
+TARGET = [0.5, -1.0, 1.0]  # clear of the room's boxes
+
+
+def landed_below(control: ControlClient, target: list[float]) -> bool:
+    status = control.request("status")
+    here = status["position_m"]
+    return not status["motors_running"] and here[2] < 0.05 and distance(here[:2], target[:2]) < 0.1
+
+
+def test_high_level_takeoff_go_to_land(control: ControlClient, mocap: Mocap) -> None:
+    with flying_on_mocap(mocap) as cf:
+        commander = cf.high_level_commander
+        commander.takeoff(1.0, 2.0)
+        time.sleep(2.5)
+        assert abs(position(control)[2] - 1.0) < 0.1
+        commander.go_to(*TARGET, 0.0, 3.0)
+        time.sleep(3.5)
+        assert distance(position(control), TARGET) < 0.1
+        commander.land(0.0, 2.0)
+        time.sleep(2.5)
+        assert landed_below(control, TARGET)
+    assert not control.request("status")["collided"]
+
+
+def test_streamed_full_state_setpoints(control: ControlClient, mocap: Mocap) -> None:
+    start = np.array(position(control))
+    hover = start + np.array([0.0, 0.0, 1.0])
+    legs = [
+        plan_segment(FlatState.at_rest(start), np.append(hover, 0.0), 2.0, EndCondition.REST),
+        plan_segment(FlatState.at_rest(hover), np.append(TARGET, 0.0), 3.0, EndCondition.REST),
+    ]
+    with flying_on_mocap(mocap) as cf:
+        for plan in legs:
+            t0 = time.monotonic()
+            while (elapsed := time.monotonic() - t0) < plan.duration_s + 0.5:
+                state = plan.sample(min(elapsed, plan.duration_s))
+                half = 0.5 * state.yaw_rad
+                cf.commander.send_full_state_setpoint(
+                    state.position_m,
+                    state.velocity_mps,
+                    state.acceleration_mps2,
+                    [0.0, 0.0, np.sin(half), np.cos(half)],
+                    0.0,
+                    0.0,
+                    0.0,
+                )
+                time.sleep(0.01)
+        assert distance(position(control), TARGET) < 0.1
+        cf.commander.send_notify_setpoint_stop()
+        cf.high_level_commander.land(0.0, 2.0)
+        time.sleep(2.5)
+        assert landed_below(control, TARGET)
+
+
+def test_uploaded_poly4d_trajectory(control: ControlClient, mocap: Mocap) -> None:
+    climb = plan_segment(
+        FlatState.at_rest(np.zeros(3)), np.array([*TARGET[:2], 0.0, 0.0]), 3.0, EndCondition.REST
+    )
+    with flying_on_mocap(mocap) as cf:
+        memory = cf.mem.get_mems(MemoryElement.TYPE_TRAJ)[0]
+        memory.trajectory = [
+            Poly4D(
+                piece.duration_s,
+                *(Poly4D.Poly(list(row)) for row in piece.coeffs),
+            )
+            for piece in climb.pieces
+        ]
+        assert memory.write_data_sync()
+        commander = cf.high_level_commander
+        commander.define_trajectory(1, 0, len(climb.pieces))
+        commander.takeoff(1.0, 2.0)
+        time.sleep(2.5)
+        commander.start_trajectory(1, 1.0, relative_position=True)  # from where it hovers
+        time.sleep(climb.duration_s + 0.5)
+        assert distance(position(control), TARGET) < 0.1
+        commander.land(0.0, 2.0)
+        time.sleep(2.5)
+        assert landed_below(control, TARGET)

@@ -1,0 +1,115 @@
+"""The stand-ins' parts on their own: TOCs, quaternion packing, faults, estimator, battery."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from cflib.crazyflie.log import LogTocElement
+from cflib.crazyflie.param import ParamTocElement
+from cflib.utils.encoding import compress_quaternion as cflib_compress
+
+from flight.types import VehicleState
+from planning.polynomial import Piece
+from sim.sitl.battery import Battery
+from sim.sitl.crtp import Packet, compress_quaternion, decompress_quaternion
+from sim.sitl.estimator import ExternalPoseEstimator
+from sim.sitl.faults import FaultError, parse_fault
+from sim.sitl.firmware import _reversed, _scaled
+from sim.sitl.toc import LOG_TOC, PARAM_TOC
+
+
+def test_toc_elements_parse_in_cflib_with_their_names_types_and_access() -> None:
+    for index, entry in enumerate(LOG_TOC.entries):
+        element = LogTocElement(index, LOG_TOC.element(index))
+        assert (element.group, element.name) == (entry.group, entry.name)
+        assert element.ctype.startswith(entry.ctype)
+    for index, entry in enumerate(PARAM_TOC.entries):
+        element = ParamTocElement(index, PARAM_TOC.element(index))
+        assert (element.group, element.name) == (entry.group, entry.name)
+        assert element.ctype.startswith(entry.ctype)
+        assert (element.access == ParamTocElement.RO_ACCESS) == entry.read_only
+        assert not element.extended
+
+
+def test_toc_crc_changes_with_the_content() -> None:
+    assert LOG_TOC.crc32 != PARAM_TOC.crc32
+    assert len({LOG_TOC.crc32, PARAM_TOC.crc32, 0}) == 3
+
+
+def test_quaternions_pack_as_cflib_packs_them_and_unpack_within_a_thousandth() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        quat = rng.normal(size=4)
+        quat /= np.linalg.norm(quat)
+        packed = compress_quaternion(tuple(quat))
+        assert packed == cflib_compress(quat)
+        unpacked = np.array(decompress_quaternion(packed))
+        assert min(np.abs(unpacked - quat).max(), np.abs(unpacked + quat).max()) < 2e-3
+
+
+def test_packets_round_trip_and_refuse_long_payloads() -> None:
+    packet = Packet(7, 1, b"\x00\x01\x02")
+    assert packet.encode()[0] == 0x7D
+    assert Packet.decode(packet.encode()) == packet
+    with pytest.raises(ValueError, match="at most 30 bytes"):
+        Packet(2, 0, bytes(31))
+
+
+def test_fault_specs_parse_with_defaults_and_name_what_is_wrong() -> None:
+    fault = parse_fault("mocap-dropout:at=2,ms=500,mode=silent")
+    assert (fault.at_s, fault.duration_s, fault.values["mode"]) == (2.0, 0.5, "silent")
+    assert fault.active(2.2) and not fault.active(1.9) and not fault.active(2.5)
+    assert parse_fault("radio-loss", now_s=7.0).values["percent"] == 20.0
+    assert parse_fault("link-cut", now_s=7.0).active(1e6)
+    for spec, message in [
+        ("mocap-dropout:mode=dark", "mode must be one of"),
+        ("mocap-jump:dq=1", "unknown key 'dq'"),
+        ("battery-sag:volts=-1", "volts must not be negative"),
+        ("camera-freeze:ms", "is not key=value"),
+        ("camera-freeze:ms=nan", "ms must be finite"),
+    ]:
+        with pytest.raises(FaultError, match=message):
+            parse_fault(spec)
+
+
+def state_at(position: list[float]) -> VehicleState:
+    zero = np.zeros(3)
+    return VehicleState(0.0, np.array(position), zero, np.array([0.0, 0.0, 0.0, 1.0]), zero)
+
+
+def test_estimator_drifts_without_poses_and_converges_with_them() -> None:
+    estimator = ExternalPoseEstimator(np.random.default_rng(0))
+    truth = state_at([1.0, 2.0, 1.0])
+    estimator.reset(truth, np.zeros(3), 0.0)
+    assert np.linalg.norm(estimator.estimate(truth).position_m) < 1e-9  # the initial guess
+    for _ in range(100):  # 1 s of mocap at 100 Hz
+        estimator.predict(0.01)
+        estimator.correct_position(truth, truth.position_m, 0.01)
+    converged = np.linalg.norm(estimator.estimate(truth).position_m - truth.position_m)
+    assert converged < 2e-3 and estimator.variance_m2.max() < 1e-3
+    for _ in range(200):  # 2 s without
+        estimator.predict(0.01)
+    drifted = np.linalg.norm(estimator.estimate(truth).position_m - truth.position_m)
+    assert 0.05 < drifted < 0.5
+    assert estimator.variance_m2.min() > 1e-3
+
+
+def test_battery_sags_with_thrust_and_drains_with_time() -> None:
+    idle, hover = Battery(), Battery()
+    for _ in range(1000):
+        idle.step(0.01, 0.0)
+        hover.step(0.01, 0.31)
+    assert 0.2 < idle.voltage_v - hover.voltage_v < 0.4
+    assert hover.charge < idle.charge < 0.95
+
+
+def test_trajectory_pieces_scale_in_time_and_reverse() -> None:
+    coeffs = np.zeros((4, 8))
+    coeffs[0, :3] = [1.0, 2.0, 3.0]  # x(t) = 1 + 2t + 3t^2
+    piece = Piece(1.0, coeffs)
+    row = (*coeffs.ravel(), 1.0)
+    slow = _scaled(row, 2.0)
+    assert np.polyval(slow[0, ::-1], 2.0) == pytest.approx(np.polyval(coeffs[0, ::-1], 1.0))
+    back = _reversed(piece)
+    for t in (0.0, 0.3, 1.0):
+        assert np.polyval(back[0, ::-1], t) == pytest.approx(np.polyval(coeffs[0, ::-1], 1.0 - t))
