@@ -6,6 +6,7 @@ Benchmarks:
     expert: one goal's Fast Marching field in the novel scene, time and candidates per decision.
     perception: the learned policy's step, its encoder and decoder, the paper's ResNet-50 encoder.
     recorder: the flight loop's tick latency with and without a flight log, same flights.
+    sitl: the sim.sitl stand-ins through cflib, motioncapture and CPX (connect, log, rates).
 """
 
 from __future__ import annotations
@@ -16,7 +17,14 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from tools import bench_expert, bench_perception, bench_planner, bench_recorder, bench_sim
+from tools import (
+    bench_expert,
+    bench_perception,
+    bench_planner,
+    bench_recorder,
+    bench_sim,
+    bench_sitl,
+)
 
 BENCHMARKS: dict[str, Callable[[], dict[str, float]]] = {
     "expert": bench_expert.run,
@@ -24,6 +32,7 @@ BENCHMARKS: dict[str, Callable[[], dict[str, float]]] = {
     "planner": bench_planner.run,
     "recorder": bench_recorder.run,
     "sim": bench_sim.run,
+    "sitl": bench_sitl.run,
 }
 
 

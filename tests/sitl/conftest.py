@@ -9,9 +9,10 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-from sitl_clients import CONTROL, Mocap, SitlProcess
+from sitl_clients import CONTROL, Mocap
 
 from sim.sitl.bus import ControlClient
+from sim.sitl.launch import SitlProcess
 
 
 @pytest.fixture(scope="session")

@@ -4,10 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
-import signal
-import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -22,54 +18,12 @@ from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 from flight.hardware_profile import SITL_PROFILE, load_flight_profile
 from sim.sitl.bus import ControlClient
 
-ROOT = Path(__file__).resolve().parents[2]
 PROFILE = load_flight_profile(SITL_PROFILE)
 URI = PROFILE.radio.uri
 CONTROL = "tcp://127.0.0.1:19871"
-READY_TIMEOUT_S = 90.0
 
 logging.basicConfig(level=logging.ERROR)  # cflib logs the errors its callbacks swallow
 cflib.crtp.init_drivers()
-
-
-class SitlProcess:
-    """``python -m sim.sitl`` in a subprocess of its own session."""
-
-    def __init__(self, log: Path, *args: str) -> None:
-        self.log = log
-        self._sink = log.open("w")
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "sim.sitl", *args],
-            cwd=ROOT,
-            stdout=subprocess.PIPE,
-            stderr=self._sink,
-            text=True,
-            start_new_session=True,
-        )
-        self.ready_line = self._wait_ready()
-
-    def _wait_ready(self) -> str:
-        lines: list[str] = []
-        reader = threading.Thread(target=lambda: lines.append(self.process.stdout.readline()))
-        reader.daemon = True
-        reader.start()
-        reader.join(READY_TIMEOUT_S)
-        if not lines or "sim.sitl ready" not in lines[0]:
-            self.process.kill()
-            raise RuntimeError(f"sim.sitl did not start: {self.log.read_text()[-2000:]}")
-        return lines[0]
-
-    def stop(self, timeout_s: float = 20.0) -> int:
-        """Ctrl+C, as a user would; the exit code."""
-        if self.process.poll() is None:
-            self.process.send_signal(signal.SIGINT)
-        try:
-            code = self.process.wait(timeout_s)
-        finally:
-            if self.process.poll() is None:
-                os.killpg(self.process.pid, signal.SIGKILL)
-            self._sink.close()
-        return code
 
 
 class Mocap:

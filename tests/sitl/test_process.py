@@ -9,9 +9,9 @@ import time
 from pathlib import Path
 
 import pytest
-from sitl_clients import ROOT, SitlProcess
 
 from sim.sitl.bus import ControlClient
+from sim.sitl.launch import ROOT, SitlProcess
 
 PORTS = {"radio": 19855, "mocap": 15510, "camera": 15000, "bus": 19880, "control": 19881}
 
