@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from typing import Literal, Protocol
 
@@ -22,7 +23,8 @@ from planning.minsnap import EndCondition, MotionLimits, plan_segment, segment_d
 from planning.polynomial import PiecewisePolynomial
 from planning.view_cone import ViewCone, clip_waypoint
 
-Outcome = Literal["reached", "collided", "timeout"]
+Outcome = Literal["reached", "collided", "timeout", "landed"]
+"""``landed``: a failsafe (decisions lost, or a check asked for it) landed the vehicle."""
 
 TIMING_WINDOW_S = 1.0  # the observer gets the loop's timing this often (flight clock)
 LANDING_SETTLE_S = 0.5  # wait after a landing's planned end before stopping the motors
@@ -49,6 +51,9 @@ class NavigationConfig:
             go_to: every plan is a safe stop if no new decision comes) or ``free``
             (natural end conditions; faster, but it overshoots when the waypoint lies
             behind the current motion).
+        decision_timeout_s: a decision taken on a worker (real-time flights) that has
+            not come back after this long is given up (the vehicle holds on its plan).
+        land_without_decisions_s: with no decision for this long, the loop lands.
     """
 
     limits: MotionLimits
@@ -61,6 +66,8 @@ class NavigationConfig:
     hover_after_s: float = 1.0
     land_duration_s: float = 3.0
     segment_end: Literal["rest", "free"] = "rest"
+    decision_timeout_s: float = 1.0
+    land_without_decisions_s: float = 3.0
 
     @property
     def end_condition(self) -> EndCondition:
@@ -71,6 +78,18 @@ class NavigationConfig:
         for name in ("setpoint_rate_hz", "replan_period_s", "goal_tolerance_m", "timeout_s"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class _Proposal:
+    """A policy's answer on its way to becoming a :class:`Decision`."""
+
+    stamp_s: float
+    proposed: Waypoint
+    clipped: Waypoint
+    turn_in_place: bool
+    target_world: np.ndarray
+    latency_ms: float
 
 
 @dataclass(frozen=True)
@@ -155,8 +174,13 @@ class NavigationLoop:
         config: NavigationConfig,
         checks: Sequence[EpisodeCheck] = (),
         observer: FlightObserver | None = None,
+        decider: Executor | None = None,
     ) -> None:
+        """``decider`` runs the slow half of each decision (observe, ask the policy) off
+        the loop, so that setpoints keep flowing while the policy thinks (real-time
+        flights). Without it each decision is taken within its tick (simulated time)."""
         self._observer = observer
+        self._decider = decider
         self._vehicle = vehicle
         self._camera = camera
         self._clock = clock
@@ -181,24 +205,40 @@ class NavigationLoop:
         if observer is not None:
             observer.event(start_s, "navigate", f"to the goal {np.round(goal, 3).tolist()}")
         next_timing_s = start_s + TIMING_WINDOW_S
+        pending: Future[tuple[Observation, _Proposal]] | None = None
+        asked_s = last_decision_s = start_s
         while outcome is None:
             now_s = pacer.next_tick()
             with pacer.stage("tick"):
                 state = self._vehicle.state()
                 track.append([now_s, *state.position_m])
                 outcome = self._episode_outcome(now_s, start_s, state, goal)
+                if outcome is None and now_s - last_decision_s >= config.land_without_decisions_s:
+                    outcome = "landed"
+                    self._event(now_s, "failsafe", "no decision: landing", "warning")
                 if outcome is not None and observer is not None:
                     observer.tick(now_s, state, None)
                 if outcome is None:
-                    if now_s >= next_replan_s:
+                    if pending is None and now_s >= next_replan_s:
+                        start = plan.sample(now_s - plan_start_s)
+                        pending, asked_s = self._ask(now_s, state, start, goal), now_s
+                    if pending is not None and pending.done():
                         with pacer.stage("decide"):
                             start = plan.sample(now_s - plan_start_s)
-                            observation, decision = self._decide(now_s, state, start, goal)
-                        decisions.append(decision)
-                        plan, plan_start_s = decision.plan, now_s
-                        next_replan_s = now_s + config.replan_period_s
-                        if observer is not None:
-                            observer.decision(observation, decision)
+                            adopted = self._adopt(pending, start, goal, now_s)
+                        pending = None
+                        next_replan_s = (asked_s if adopted else now_s) + config.replan_period_s
+                        if adopted is not None:
+                            observation, decision = adopted
+                            decisions.append(decision)
+                            plan, plan_start_s, last_decision_s = decision.plan, now_s, now_s
+                            if observer is not None:
+                                observer.decision(observation, decision)
+                    elif pending is not None and now_s - asked_s > config.decision_timeout_s:
+                        pending.cancel()
+                        pending, next_replan_s = None, now_s
+                        detail = f"no waypoint after {config.decision_timeout_s} s: holding"
+                        self._event(now_s, "decision-timeout", detail, "warning")
                     setpoint = setpoint_from_flat(plan.sample(now_s - plan_start_s))
                     with pacer.stage("setpoint"):
                         self._vehicle.send_setpoint(setpoint)
@@ -223,7 +263,41 @@ class NavigationLoop:
             observer.event(track[-1][0], outcome, detail, level)
         if outcome == "reached":
             self._after_arrival(goal, quat_to_yaw(state.quat_xyzw))
+        elif outcome == "landed":
+            self._land()
         return result
+
+    def _event(self, now_s: float, kind: str, detail: str, level: str = "info") -> None:
+        if self._observer is not None:
+            self._observer.event(now_s, kind, detail, level)
+
+    def _ask(
+        self, now_s: float, state: VehicleState, start: FlatState, goal: np.ndarray
+    ) -> Future[tuple[Observation, _Proposal]]:
+        """Start a decision: on the worker if there is one, else done before returning."""
+        if self._decider is not None:
+            return self._decider.submit(self._propose, now_s, state, start, goal)
+        future: Future[tuple[Observation, _Proposal]] = Future()
+        try:
+            future.set_result(self._propose(now_s, state, start, goal))
+        except Exception as error:  # the policy's failure is the flight's to handle
+            future.set_exception(error)
+        return future
+
+    def _adopt(
+        self,
+        pending: Future[tuple[Observation, _Proposal]],
+        start: FlatState,
+        goal: np.ndarray,
+        now_s: float,
+    ) -> tuple[Observation, Decision] | None:
+        """The finished decision planned from ``start``, or None if the policy failed."""
+        try:
+            observation, proposal = pending.result()
+        except Exception as error:
+            self._event(now_s, "decision-failed", f"{type(error).__name__}: {error}", "warning")
+            return None
+        return observation, self._decision(proposal, start, goal)
 
     def _episode_outcome(
         self, now_s: float, start_s: float, state: VehicleState, goal: np.ndarray
@@ -238,9 +312,10 @@ class NavigationLoop:
             return "timeout"
         return None
 
-    def _decide(
+    def _propose(
         self, now_s: float, state: VehicleState, start: FlatState, goal: np.ndarray
-    ) -> tuple[Observation, Decision]:
+    ) -> tuple[Observation, _Proposal]:
+        """Observe and ask the policy: the slow half of a decision (on the worker, if any)."""
         yaw_rad = quat_to_yaw(state.quat_xyzw)
         frame = self._camera.latest() if self._policy.needs_image else None
         observation = Observation(
@@ -256,34 +331,39 @@ class NavigationLoop:
         policy_start_s = time.perf_counter()
         proposed = self._policy.propose(observation)
         latency_ms = (time.perf_counter() - policy_start_s) * 1e3
+        if not np.isfinite(proposed.as_array()).all():
+            raise ValueError(f"the policy proposed a non-finite waypoint {proposed.as_array()}")
         clip = clip_waypoint(proposed, self._config.view_cone)
         target = np.append(
             state.position_m + heading_to_world(clip.waypoint.position_m, yaw_rad),
             yaw_rad + clip.waypoint.yaw_rad,
         )
+        return observation, _Proposal(
+            now_s, proposed, clip.waypoint, clip.turn_in_place, target, latency_ms
+        )
+
+    def _decision(self, proposal: _Proposal, start: FlatState, goal: np.ndarray) -> Decision:
+        """Plan the segment to a proposal's target from ``start``: the fast half."""
+        target = proposal.target_world
         near_goal = np.linalg.norm(target[:3] - goal) <= self._config.goal_tolerance_m
         end = EndCondition.REST if near_goal else self._config.end_condition
         duration_s = segment_duration_s(start, target, self._config.limits, end)
-        return observation, Decision(
-            stamp_s=now_s,
+        return Decision(
+            stamp_s=proposal.stamp_s,
             policy=self._policy.name,
-            proposed=proposed,
-            clipped=clip.waypoint,
-            turn_in_place=clip.turn_in_place,
+            proposed=proposal.proposed,
+            clipped=proposal.clipped,
+            turn_in_place=proposal.turn_in_place,
             target_world=target,
             plan=plan_segment(start, target, duration_s, end),
-            policy_latency_ms=latency_ms,
+            policy_latency_ms=proposal.latency_ms,
         )
 
     def _after_arrival(self, goal: np.ndarray, yaw_rad: float) -> None:
         config = self._config
-        if self._observer is not None:
-            self._observer.event(self._clock.now_s(), config.after_arrival, "after arrival")
+        self._event(self._clock.now_s(), config.after_arrival, "after arrival")
         if config.after_arrival == "land":
-            self._vehicle.land(config.land_duration_s)
-            settled_s = self._clock.now_s() + config.land_duration_s + LANDING_SETTLE_S
-            self._clock.sleep_until_s(settled_s)
-            self._vehicle.stop()
+            self._land()
             return
         hold = FullStateSetpoint.hover(goal, yaw_rad)
         pacer = Pacer(self._clock, config.setpoint_rate_hz)
@@ -292,6 +372,13 @@ class NavigationLoop:
             self._vehicle.send_setpoint(hold)
             if self._observer is not None:
                 self._observer.tick(now_s, self._vehicle.state(), hold)
+
+    def _land(self) -> None:
+        """Land where the vehicle is and stop the motors once down."""
+        duration_s = self._config.land_duration_s
+        self._vehicle.land(duration_s)
+        self._clock.sleep_until_s(self._clock.now_s() + duration_s + LANDING_SETTLE_S)
+        self._vehicle.stop()
 
 
 def _hold(state: VehicleState) -> PiecewisePolynomial:

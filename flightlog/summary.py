@@ -11,7 +11,7 @@ from flightlog.messages import LOG_LEVELS
 from flightlog.reader import FlightLog
 
 NAVIGATE_EVENT = "navigate"
-OUTCOMES = ("reached", "collided", "timeout")
+OUTCOMES = ("reached", "collided", "timeout", "landed")
 
 
 def poses(

@@ -24,7 +24,7 @@ class EpisodeOutcome:
 
     Attributes:
         success: reached within ``SUCCESS_RADIUS_M`` of the goal without collision.
-        outcome: ``reached``, ``collided`` or ``timeout``.
+        outcome: ``reached``, ``collided``, ``timeout`` or ``landed`` (by a failsafe).
         collided: the vehicle touched a scene body.
         final_distance_m: distance to the goal when the outcome was decided.
         time_s: simulated flight time.
