@@ -14,3 +14,13 @@ camera:
   width_px: 324
   height_px: 324
   horizontal_fov_deg: 90.0
+geofence:                          # the lab scene (sim.sitl's default), 0.3 m inside its walls
+  min_m: [-1.2, -1.7, 0.0]
+  max_m: [4.2, 2.7, 2.3]
+vehicle:
+  controller: mellinger
+  trajectory: stream
+  takeoff_height_m: 1.0
+perception:
+  endpoint: spawn                  # a worker process on this machine
+  timeout_s: 0.5

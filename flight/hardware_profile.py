@@ -1,5 +1,10 @@
-"""The hardware flight profile (``configs/flight.yaml``, ``configs/sitl.yaml``): where the
-Crazyflie, the mocap system and the camera are found.
+"""The hardware flight profile (``configs/flight.yaml``, ``configs/sitl.yaml``).
+
+Where the Crazyflie, the mocap system, the camera and the perception worker are found,
+how the vehicle is set up, the geofence, and the limits of the checks before take-off.
+Navigation and the network's view come from the simulation profile the network was
+trained with (``training_profile``), so that the real camera's image is turned into the
+image the network knows.
 
 ``configs/sitl.yaml`` points the same keys at the stand-ins ``python -m sim.sitl`` serves
 on loopback, which reads them too, so the two sides always agree.
@@ -7,7 +12,7 @@ on loopback, which reads them too, so the two sides always agree.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 from urllib.parse import urlparse
@@ -24,13 +29,19 @@ class RadioConfig:
 
     Attributes:
         uri: cflib URI: ``radio://0/80/2M/E7E7E7E7E7``, ``usb://0`` or ``udp://HOST:PORT``.
+        connect_timeout_s: one connection attempt's limit (cflib itself waits forever).
+        connect_attempts: attempts before giving up.
     """
 
     uri: str
+    connect_timeout_s: float = 10.0
+    connect_attempts: int = 3
 
     def __post_init__(self) -> None:
         if urlparse(self.uri).scheme not in ("radio", "usb", "udp", "tcp"):
             raise ValueError(f"uri must be radio://, usb://, udp:// or tcp://, got {self.uri!r}")
+        if self.connect_timeout_s <= 0 or self.connect_attempts < 1:
+            raise ValueError("connect_timeout_s must be positive and connect_attempts >= 1")
 
     @property
     def udp_address(self) -> tuple[str, int]:
@@ -75,12 +86,29 @@ class CameraStreamConfig(CameraConfig):
 
     Attributes:
         source: ``tcp://HOST:PORT`` for the AI-deck's CPX stream (its access point
-            serves ``tcp://192.168.4.1:5000``).
+            serves ``tcp://192.168.4.1:5000``), or a video device index (``0``), file or
+            stream URL for ``cv2.VideoCapture`` (a UVC or analog receiver).
+        distortion: OpenCV distortion coefficients (k1, k2, p1, p2[, k3...]) of the lens.
+        max_frame_age_s: a frame older than this is stale (camera stalled).
     """
 
     width_px: int = 324
     height_px: int = 324
     source: str = "tcp://192.168.4.1:5000"
+    distortion: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    max_frame_age_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if len(self.distortion) not in (4, 5, 8):
+            raise ValueError(
+                f"distortion must hold 4, 5 or 8 OpenCV coefficients, got {self.distortion}"
+            )
+
+    @property
+    def is_aideck(self) -> bool:
+        """Whether the source is an AI-deck CPX stream."""
+        return self.source.startswith("tcp://")
 
     @property
     def tcp_address(self) -> tuple[str, int]:
@@ -96,12 +124,104 @@ class CameraStreamConfig(CameraConfig):
 
 
 @dataclass(frozen=True)
+class VehicleSetup:
+    """How the Crazyflie is set up and flown.
+
+    Attributes:
+        controller: the onboard controller (``stabilizer.controller``).
+        trajectory: ``stream`` (full-state setpoints at the loop's rate) or ``upload``
+            (each planned segment sent to the high-level commander as Poly4D pieces).
+        takeoff_height_m: height of the take-off before navigation starts.
+        takeoff_duration_s: its duration.
+        estimator_converged_m2: the Kalman position variances must all stay below this
+            (their spread over 10 samples too) for the estimator to count as converged.
+        estimator_timeout_s: how long to wait for that after the reset.
+    """
+
+    controller: Literal["pid", "mellinger", "indi", "brescianini"] = "mellinger"
+    trajectory: Literal["stream", "upload"] = "stream"
+    takeoff_height_m: float = 1.0
+    takeoff_duration_s: float = 2.5
+    estimator_converged_m2: float = 1e-3
+    estimator_timeout_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not 0.2 <= self.takeoff_height_m <= 3.0:
+            raise ValueError(f"takeoff_height_m must be in [0.2, 3], got {self.takeoff_height_m}")
+        if self.takeoff_duration_s <= 0 or self.estimator_timeout_s <= 0:
+            raise ValueError("takeoff_duration_s and estimator_timeout_s must be positive")
+
+
+@dataclass(frozen=True)
+class PerceptionWorkerConfig:
+    """Where the network runs: a process of its own behind ZeroMQ.
+
+    Attributes:
+        endpoint: ``spawn`` (start one on this machine) or ``tcp://HOST:PORT`` of a
+            running ``python -m flight.perception_worker``.
+        timeout_s: one request's limit.
+        model: the model file (default: the shipped one).
+    """
+
+    endpoint: str = "spawn"
+    timeout_s: float = 0.5
+    model: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.endpoint != "spawn" and not self.endpoint.startswith("tcp://"):
+            raise ValueError(f"endpoint must be spawn or tcp://HOST:PORT, got {self.endpoint!r}")
+        if self.timeout_s <= 0:
+            raise ValueError(f"timeout_s must be positive, got {self.timeout_s}")
+
+
+@dataclass(frozen=True)
+class Geofence:
+    """An axis-aligned box the vehicle must stay in (world frame, m)."""
+
+    min_m: tuple[float, float, float]
+    max_m: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        if not all(lo < hi for lo, hi in zip(self.min_m, self.max_m, strict=True)):
+            raise ValueError(
+                f"min_m must lie below max_m on every axis, got {self.min_m}, {self.max_m}"
+            )
+
+    def contains(self, point_m: tuple[float, ...] | list[float]) -> bool:
+        """Whether ``point_m`` lies inside."""
+        return all(lo <= v <= hi for lo, v, hi in zip(self.min_m, point_m, self.max_m, strict=True))
+
+
+@dataclass(frozen=True)
+class PreflightLimits:
+    """Limits of the checks before take-off.
+
+    Attributes:
+        battery_min_v: the resting battery voltage must be above this.
+        mocap_min_rate_hz: the rigid body's frames must arrive at least this often.
+        estimate_agreement_m: the onboard estimate must agree with mocap within this.
+        max_tilt_deg: the vehicle must stand level within this.
+    """
+
+    battery_min_v: float = 3.8
+    mocap_min_rate_hz: float = 90.0
+    estimate_agreement_m: float = 0.05
+    max_tilt_deg: float = 10.0
+
+
+@dataclass(frozen=True)
 class FlightProfile:
     """Settings of a flight on hardware (or on the ``sim.sitl`` stand-ins)."""
 
     radio: RadioConfig
     mocap: MocapConfig
     camera: CameraStreamConfig
+    geofence: Geofence
+    vehicle: VehicleSetup = field(default_factory=VehicleSetup)
+    perception: PerceptionWorkerConfig = field(default_factory=PerceptionWorkerConfig)
+    preflight: PreflightLimits = field(default_factory=PreflightLimits)
+    training_profile: str = "configs/sim.yaml"
+    """The simulation profile the network was trained with: navigation and its view."""
 
 
 def load_flight_profile(path: str | Path = SITL_PROFILE) -> FlightProfile:

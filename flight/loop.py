@@ -52,7 +52,8 @@ class NavigationConfig:
             (natural end conditions; faster, but it overshoots when the waypoint lies
             behind the current motion).
         decision_timeout_s: a decision taken on a worker (real-time flights) that has
-            not come back after this long is given up (the vehicle holds on its plan).
+            not come back after this long is given up; the vehicle brakes and holds, as
+            after a decision that failed.
         land_without_decisions_s: with no decision for this long, the loop lands.
     """
 
@@ -228,7 +229,9 @@ class NavigationLoop:
                             adopted = self._adopt(pending, start, goal, now_s)
                         pending = None
                         next_replan_s = (asked_s if adopted else now_s) + config.replan_period_s
-                        if adopted is not None:
+                        if adopted is None:
+                            plan, plan_start_s = self._brake(start), now_s
+                        else:
                             observation, decision = adopted
                             decisions.append(decision)
                             plan, plan_start_s, last_decision_s = decision.plan, now_s, now_s
@@ -237,6 +240,8 @@ class NavigationLoop:
                     elif pending is not None and now_s - asked_s > config.decision_timeout_s:
                         pending.cancel()
                         pending, next_replan_s = None, now_s
+                        plan = self._brake(plan.sample(now_s - plan_start_s))
+                        plan_start_s = now_s
                         detail = f"no waypoint after {config.decision_timeout_s} s: holding"
                         self._event(now_s, "decision-timeout", detail, "warning")
                     setpoint = setpoint_from_flat(plan.sample(now_s - plan_start_s))
@@ -372,6 +377,15 @@ class NavigationLoop:
             self._vehicle.send_setpoint(hold)
             if self._observer is not None:
                 self._observer.tick(now_s, self._vehicle.state(), hold)
+
+    def _brake(self, start: FlatState) -> PiecewisePolynomial:
+        """Come to rest as soon as the limits allow and hold there (a failed decision)."""
+        limits = self._config.limits
+        speed_mps = float(np.linalg.norm(start.velocity_mps))
+        stop = start.position_m + start.velocity_mps * speed_mps / limits.max_accel_mps2
+        target = np.append(stop, start.yaw_rad)
+        duration_s = segment_duration_s(start, target, limits, EndCondition.REST)
+        return plan_segment(start, target, duration_s, EndCondition.REST)
 
     def _land(self) -> None:
         """Land where the vehicle is and stop the motors once down."""

@@ -1,9 +1,8 @@
-"""What a simulated flight adds to its flight log: the scene, the ground truth, metadata."""
+"""What a simulated flight adds to its flight log: the scene and the ground truth."""
 
 from __future__ import annotations
 
 import math
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -11,47 +10,12 @@ from flight.camera_config import CameraConfig
 from flight.loop import EpisodeCheck
 from flight.types import VehicleState
 from flightlog.messages import Message, box_edges, cube, cylinder, line_strip
+from flightlog.provenance import git_revision
 from flightlog.recorder import FlightRecorder
 from sim.scene import Box, Scene
 from sim.world import SimWorld
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
 BOUNDS_RGBA = (0.2, 0.8, 0.2, 1.0)
-
-
-def git_revision() -> str:
-    """The checkout's commit (with ``-dirty`` if files changed), or ``unknown``."""
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        status = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=REPO_ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return commit + ("-dirty" if status.strip() else "")
-
-
-def flight_metadata(config: Path, policy: str, model: Path | None, seed: int) -> dict[str, str]:
-    """The ``flight`` metadata of a simulated flight: its profile (the file's text), the
-    policy, the model file and its hash (learned policy), the seed."""
-    metadata = {
-        "config_path": str(config),
-        "config": Path(config).read_text(),
-        "policy": policy,
-        "seed": str(seed),
-    }
-    if policy == "learned":
-        from perception.model import SHIPPED_MODEL, file_sha256
-
-        model_path = Path(model or SHIPPED_MODEL)
-        metadata.update(model=str(model_path), model_sha256=file_sha256(model_path))
-    return metadata
 
 
 def scene_entities(scene: Scene) -> dict[str, dict[str, list[Message]]]:

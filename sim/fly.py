@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from flight.config import ConfigError
+from flightlog.provenance import flight_metadata
 from sim.episode import FlightLogRequest, run_episode
 from sim.episodes import draw_episodes
-from sim.flight_log import flight_metadata
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
 from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from sim.scene import Scene, load_scene

@@ -8,12 +8,11 @@ geometry (so assets and user meshes count); the grid is cached under
 from __future__ import annotations
 
 import hashlib
-import os
-from pathlib import Path
 
 import numpy as np
 import pybullet as p
 
+from flight.cache import cache_root
 from planning.expert import ExpertMaps
 from planning.fields import GoalFieldCache, signed_distance
 from planning.occupancy import OccupancyGrid
@@ -24,7 +23,7 @@ from sim.vehicle_params import load_vehicle
 
 MAP_RESOLUTION_M = 0.05
 MAP_FORMAT = 2  # bump when the voxelisation changes, to invalidate caches
-CACHE_DIR = Path(os.environ.get("CF_NAV_CACHE", Path.home() / ".cache" / "cf-nav")) / "maps"
+CACHE_DIR = cache_root() / "maps"
 
 
 def obstacle_grid(scene: Scene, resolution_m: float = MAP_RESOLUTION_M) -> OccupancyGrid:

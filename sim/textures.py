@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from flight.cache import cache_root
+
 PROCEDURAL_PREFIX = "procedural:"
 TEXTURE_REPEAT_M = 2.0
 """Surface size one texture image covers, metres (PyBullet's ground plane repeats every 2 m)."""
@@ -203,7 +205,7 @@ def recoloured_texture_file(kind: str, seed: int) -> Path:
 
 def cache_dir() -> Path:
     """Where generated textures are written (created on demand)."""
-    return Path(os.environ.get("CF_NAV_CACHE", Path.home() / ".cache" / "cf-nav")) / "textures"
+    return cache_root() / "textures"
 
 
 def procedural_texture_file(spec: str) -> Path:

@@ -9,6 +9,8 @@ default ``configs/sitl.yaml``) says the hardware is:
   camera   tcp://127.0.0.1:5000 (camera.source): the AI-deck's CPX image stream
   bus      tcp://127.0.0.1:19870 (--bus-port): the stand-ins' truth and faults (ZeroMQ)
   control  tcp://127.0.0.1:19871 (--control-port): requests, see sim.sitl.bus
+  frames   tcp://127.0.0.1:19872 (--frames-port): each mocap frame's send time, matched
+           against the extpose packets that forward it (``link-stats``)
 
 The OptiTrack and AI-deck stand-ins run in their own processes. The vehicle starts on
 the floor at --start, disarmed, motors off. It prints one "sim.sitl ready" line when
@@ -39,8 +41,8 @@ from sim.sitl.natnet import MocapSettings
 from sim.sitl.processes import run_camera, run_mocap
 from sim.sitl.world import Endpoints, SitlWorld
 
-READY_TIMEOUT_S = 60.0
 JOIN_TIMEOUT_S = 5.0
+GIL_SWITCH_INTERVAL_S = 0.0005
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -52,13 +54,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--config", type=Path, default=SITL_PROFILE, help="flight profile YAML")
-    parser.add_argument("--scene", default="room", help="scene name or YAML path (default room)")
+    parser.add_argument("--scene", default="lab", help="scene name or YAML path (default lab)")
     parser.add_argument("--start", nargs=2, type=float, default=(0.0, 0.0), metavar=("X", "Y"))
     parser.add_argument("--yaw", type=float, default=0.0, help="start heading, degrees")
     parser.add_argument("--seed", type=int, default=0, help="seed of the noise and the drift")
     parser.add_argument("--profile", type=Path, default=DEFAULT_PROFILE, help="vehicle and physics")
     parser.add_argument("--bus-port", type=int, default=19870)
     parser.add_argument("--control-port", type=int, default=19871)
+    parser.add_argument(
+        "--frames-port", type=int, default=19872, help="mocap send times, for the link figures"
+    )
     parser.add_argument(
         "--auto-arm", action="store_true", help="arm by itself (firmware without required arming)"
     )
@@ -98,7 +103,12 @@ def _check_numbers(args: argparse.Namespace) -> None:
         )
     if not 1 <= args.jpeg_quality <= 100:
         raise ValueError(f"--jpeg-quality must be in [1, 100], got {args.jpeg_quality}")
-    for flag, port in {"--bus-port": args.bus_port, "--control-port": args.control_port}.items():
+    ports = {
+        "--bus-port": args.bus_port,
+        "--control-port": args.control_port,
+        "--frames-port": args.frames_port,
+    }
+    for flag, port in ports.items():
         if not 0 < port < 65536:
             raise ValueError(f"{flag} must be a port number, got {port}")
 
@@ -119,6 +129,7 @@ def _stand_ins(
             dropout_percent=args.mocap_dropout_percent,
             up_axis=args.mocap_up_axis,
             seed=args.seed,
+            frames_endpoint=f"tcp://127.0.0.1:{args.frames_port}",
         )
         stand_ins.append(
             ("mocap", run_mocap, (mocap, bus, [f for f in faults if f.target == "mocap"]))
@@ -154,8 +165,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     bus = f"tcp://127.0.0.1:{args.bus_port}"
-    endpoints = Endpoints(host, radio_port, bus, f"tcp://127.0.0.1:{args.control_port}")
+    endpoints = Endpoints(
+        host,
+        radio_port,
+        bus,
+        f"tcp://127.0.0.1:{args.control_port}",
+        f"tcp://127.0.0.1:{args.frames_port}",
+    )
     shutdown = threading.Event()
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)  # the radio answers without waiting for physics
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: shutdown.set())
     try:

@@ -409,6 +409,8 @@ class SimFirmware:
             values[f"stateEstimate.v{axis}"] = velocity
             values[f"stateEstimate.a{axis}"] = accel / 9.81
             values[f"stateEstimateZ.{axis}"] = round(position * 1000.0)
+        for axis, rate in zip(("Roll", "Pitch", "Yaw"), estimate.body_rates_radps, strict=True):
+            values[f"stateEstimateZ.rate{axis}"] = round(rate * 1000.0)  # mrad/s
         quat = estimate.quat_xyzw
         values.update(
             {

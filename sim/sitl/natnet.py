@@ -16,6 +16,7 @@ streams.
 from __future__ import annotations
 
 import collections
+import contextlib
 import json
 import socket
 import struct
@@ -54,6 +55,8 @@ class MocapSettings:
     dropout_percent: float = 0.0
     up_axis: Literal["z", "y"] = "z"
     seed: int = 0
+    frames_endpoint: str | None = None
+    """Where to push each sent pose's position bytes and send time (``sim.sitl.radio``)."""
 
     @property
     def port_data(self) -> int:
@@ -122,6 +125,12 @@ class NatNetServer:
         self._bus = subscriber(zmq.Context.instance(), bus)
         self._history: collections.deque[Truth] = collections.deque()
         self._frame = 0
+        self._frames: zmq.Socket[Any] | None = None
+        if settings.frames_endpoint is not None:
+            self._frames = zmq.Context.instance().socket(zmq.PUSH)
+            self._frames.setsockopt(zmq.LINGER, 0)
+            self._frames.setsockopt(zmq.SNDHWM, 1000)
+            self._frames.connect(settings.frames_endpoint)
 
     def serve(self, stopped: Any) -> None:
         """Answer commands and send frames until ``stopped()`` is true; then close."""
@@ -146,6 +155,8 @@ class NatNetServer:
             self._bus.close()
             self._command.close()
             self._data.close()
+            if self._frames is not None:
+                self._frames.close()
 
     def _read_bus(self) -> None:
         while True:
@@ -206,6 +217,10 @@ class NatNetServer:
         self._frame += 1
         for host in self._clients:
             self._data.sendto(datagram, (host, self.settings.port_data))
+        if self._frames is not None and valid:
+            key = struct.pack("<3f", *position)
+            with contextlib.suppress(zmq.Again):
+                self._frames.send(key + struct.pack("<d", time.monotonic()), zmq.NOBLOCK)
 
     def _measured(self, truth: Truth) -> tuple[np.ndarray, np.ndarray]:
         position = truth.position_m + self._rng.normal(0.0, self.settings.noise_m, 3)

@@ -32,10 +32,13 @@ import socket
 import struct
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+import zmq
 
 from flight.types import FullStateSetpoint
 from sim.sitl.crtp import MAX_PAYLOAD_BYTES, Packet, Port, decompress_quaternion
@@ -54,6 +57,8 @@ ENOENT, E2BIG, ENOMEM, EEXIST = 2, 7, 12, 17
 TRAJECTORY_MEMORY_TYPE = 0x12
 LOSSY_PORTS = (Port.COMMANDER, Port.GENERIC_COMMANDER, Port.LOCALIZATION)
 IDLE_WAIT_S = 0.05
+STREAMED_SETPOINTS = (6, 7, 8, 10)  # full state, position, velocity, hover
+SENT_POSES_KEPT = 512
 DEG = math.pi / 180.0
 
 
@@ -81,8 +86,18 @@ class RadioLink:
         port: int,
         faults: FaultSchedule,
         rng: np.random.Generator,
+        frames: zmq.Socket[Any] | None = None,
     ) -> None:
+        """``frames`` (a PULL socket) brings the mocap stand-in's send time of every pose,
+        keyed by its position's float32 bytes: matched against the ``extpose`` packets
+        that carry the same pose, it gives the mocap-to-extpose latency."""
         self._firmware = firmware
+        self._frames = frames
+        self._sent_poses: OrderedDict[bytes, float] = OrderedDict()
+        self.setpoint_arrivals_s: list[float] = []
+        """Host times at which streamed setpoints arrived."""
+        self.extpose_latencies: list[tuple[float, float]] = []
+        """(host time, ms from the mocap frame's sending) of each matched ``extpose``."""
         self._lock = lock
         self._faults = faults
         self._rng = rng
@@ -354,8 +369,50 @@ class RadioLink:
 
     # Localization, commanders and supervisor.
 
+    def link_stats(self) -> dict[str, float | int | None]:
+        """The setpoint stream and the mocap forwarding as they arrived here since the last
+        :meth:`clear_stats`: rate and gaps, and the latency of the poses forwarded while
+        the setpoints streamed (the navigation, not the start-up)."""
+        arrivals = np.array(self.setpoint_arrivals_s)
+        gaps_ms = np.diff(arrivals) * 1000.0
+        first, last = (arrivals[0], arrivals[-1]) if len(arrivals) else (np.inf, -np.inf)
+        latencies = np.array([ms for t, ms in self.extpose_latencies if first <= t <= last])
+        span_s = arrivals[-1] - arrivals[0] if len(arrivals) > 1 else 0.0
+        return {
+            "setpoints": len(arrivals),
+            "setpoint_rate_hz": (len(arrivals) - 1) / span_s if span_s else None,
+            "setpoint_gap_p99_ms": float(np.percentile(gaps_ms, 99)) if len(gaps_ms) else None,
+            "setpoint_gap_max_ms": float(gaps_ms.max()) if len(gaps_ms) else None,
+            "extposes_matched": len(latencies),
+            "mocap_to_extpose_p99_ms": float(np.percentile(latencies, 99))
+            if len(latencies)
+            else None,
+        }
+
+    def clear_stats(self) -> None:
+        """Start the link statistics afresh."""
+        self.setpoint_arrivals_s = []
+        self.extpose_latencies = []
+
+    def _drain_frames(self) -> None:
+        while self._frames is not None:
+            try:
+                message = self._frames.recv(zmq.NOBLOCK)
+            except zmq.Again:
+                return
+            key, sent_s = message[:12], struct.unpack_from("<d", message, 12)[0]
+            self._sent_poses[key] = sent_s
+            while len(self._sent_poses) > SENT_POSES_KEPT:
+                self._sent_poses.popitem(last=False)
+
     def _localization(self, packet: Packet, now_s: float) -> list[Packet]:
         data = packet.data
+        if packet.channel == 1 and data[0] == 8 and len(data) >= 29:
+            self._drain_frames()
+            sent_s = self._sent_poses.get(bytes(data[1:13]))
+            if sent_s is not None:
+                arrived_s = time.monotonic()
+                self.extpose_latencies.append((arrived_s, (arrived_s - sent_s) * 1000.0))
         if packet.channel == 0 and len(data) >= 12:
             self._firmware.external_pose(np.array(struct.unpack_from("<fff", data)), None)
         elif packet.channel == 1 and data[0] == 8 and len(data) >= 29:
@@ -383,6 +440,8 @@ class RadioLink:
                 firmware.notify_setpoint_stop(now_s)
             return []
         kind = data[0]
+        if kind in STREAMED_SETPOINTS:
+            self.setpoint_arrivals_s.append(time.monotonic())
         if kind == 0:
             firmware.stop(now_s)
         elif kind == 6 and len(data) == 29:

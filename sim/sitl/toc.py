@@ -105,7 +105,7 @@ def _entries(group: str, ctype: str, names: str, read_only: bool = False) -> tup
 LOG_TOC = Toc(
     (
         *_entries("stateEstimate", "float", "x y z vx vy vz ax ay az roll pitch yaw qx qy qz qw"),
-        *_entries("stateEstimateZ", "int16", "x y z"),
+        *_entries("stateEstimateZ", "int16", "x y z rateRoll ratePitch rateYaw"),
         *_entries("kalman", "float", "varPX varPY varPZ"),
         *_entries("pm", "float", "vbat"),
         *_entries("pm", "uint16", "vbatMV"),

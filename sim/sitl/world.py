@@ -31,7 +31,7 @@ from sim.sitl.radio import RadioLink
 from sim.vehicle_params import load_vehicle
 
 TRUTH_RATE_HZ = 250.0
-COMMANDS = ("status", "fault", "camera-format", "reboot", "reset", "shutdown")
+COMMANDS = ("status", "link-stats", "fault", "camera-format", "reboot", "reset", "shutdown")
 MAX_LAG_S = 0.1
 """Behind the wall clock by more than this, the simulation slips instead of racing."""
 
@@ -44,6 +44,7 @@ class Endpoints:
     radio_port: int
     bus: str
     control: str
+    frames: str
 
 
 class SitlWorld:
@@ -82,8 +83,17 @@ class SitlWorld:
         self._control = self._context.socket(zmq.REP)
         self._control.setsockopt(zmq.LINGER, 0)
         self._control.bind(endpoints.control)
+        self._frames = self._context.socket(zmq.PULL)
+        self._frames.setsockopt(zmq.LINGER, 0)
+        self._frames.bind(endpoints.frames)
         self.radio = RadioLink(
-            self.firmware, self._lock, endpoints.radio_host, endpoints.radio_port, faults, rng
+            self.firmware,
+            self._lock,
+            endpoints.radio_host,
+            endpoints.radio_port,
+            faults,
+            rng,
+            self._frames,
         )
         self._threads = [
             threading.Thread(target=self._guarded, args=(self._run_physics,), daemon=True),
@@ -120,6 +130,7 @@ class SitlWorld:
                 thread.join(timeout=2.0)
         self._publisher.close()
         self._control.close()
+        self._frames.close()
         self.physics.close()
 
     def status(self) -> dict[str, Any]:
@@ -168,7 +179,10 @@ class SitlWorld:
                 self._place_at_start()
                 self.firmware.reboot()
                 self.collided = False
+                self.radio.clear_stats()
             return {"reset": True}
+        if command == "link-stats":
+            return self.radio.link_stats()
         if command == "shutdown":
             shutdown.set()
             return {"shutdown": True}

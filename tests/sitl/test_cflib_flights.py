@@ -12,7 +12,7 @@ from flight.types import FlatState
 from planning.minsnap import EndCondition, plan_segment
 from sim.sitl.bus import ControlClient
 
-TARGET = [0.5, -1.0, 1.0]  # clear of the room's boxes
+TARGET = [-0.5, -1.0, 1.0]  # clear of the lab's furniture
 
 
 def landed_below(control: ControlClient, target: list[float]) -> bool:

@@ -21,9 +21,10 @@ HEADER_BYTES = struct.calcsize(HEADER_FORMAT)
 def test_optitrack_rigid_body_at_rate_and_where_the_sim_has_it(
     control: ControlClient, mocap: Mocap
 ) -> None:
-    truth = position(control)
+    time.sleep(0.5)  # the reset leaves the vehicle 1 mm above the floor: let it settle
     started = time.monotonic()
     time.sleep(2.0)
+    truth = position(control)
     frames = mocap.since(started)
     bodies = [body for _, body in frames if body is not None]
     assert len(frames) / 2.0 >= 95.0

@@ -13,7 +13,17 @@ import pytest
 from sim.sitl.bus import ControlClient
 from sim.sitl.launch import ROOT, SitlProcess
 
-PORTS = {"radio": 19855, "mocap": 15510, "camera": 15000, "bus": 19880, "control": 19881}
+PORTS = {
+    "radio": 19855,
+    "mocap": 15510,
+    "camera": 15000,
+    "bus": 19880,
+    "control": 19881,
+    "frames": 19882,
+}
+
+
+ALTERNATE_PORTS = ["--bus-port", "19890", "--control-port", "19891", "--frames-port", "19892"]
 
 
 def write_profile(folder: Path) -> Path:
@@ -24,6 +34,7 @@ def write_profile(folder: Path) -> Path:
         "mocap: {system: optitrack, host: 127.0.0.1, "
         f"port_command: {PORTS['mocap']}, rigid_body: cf2}}\n"
         f"camera: {{source: 'tcp://127.0.0.1:{PORTS['camera']}', width_px: 64, height_px: 48}}\n"
+        "geofence: {min_m: [-1, -1, 0], max_m: [1, 1, 2]}\n"
     )
     return path
 
@@ -45,7 +56,8 @@ def bindable(kind: int, port: int) -> bool:
 def test_stops_cleanly_on_ctrl_c_leaving_no_process_or_port(tmp_path: Path) -> None:
     profile = write_profile(tmp_path)
     args = ["--config", str(profile), "--bus-port", str(PORTS["bus"])]
-    process = SitlProcess(tmp_path / "log", *args, "--control-port", str(PORTS["control"]))
+    args += ["--control-port", str(PORTS["control"]), "--frames-port", str(PORTS["frames"])]
+    process = SitlProcess(tmp_path / "log", *args)
     assert "udp://127.0.0.1:19855" in process.ready_line and "rigid body cf2" in process.ready_line
     stand_ins = children_of(process.process.pid)
     assert len(stand_ins) >= 2  # the OptiTrack and AI-deck processes
@@ -60,7 +72,7 @@ def test_stops_cleanly_on_ctrl_c_leaving_no_process_or_port(tmp_path: Path) -> N
     assert not [pid for pid in stand_ins if Path(f"/proc/{pid}").exists()]
     assert bindable(socket.SOCK_DGRAM, PORTS["radio"])
     assert bindable(socket.SOCK_DGRAM, PORTS["mocap"])
-    for name in ("camera", "bus", "control"):
+    for name in ("camera", "bus", "control", "frames"):
         assert bindable(socket.SOCK_STREAM, PORTS[name]), name
 
 
@@ -72,12 +84,12 @@ def test_stops_cleanly_on_ctrl_c_leaving_no_process_or_port(tmp_path: Path) -> N
         (["--fault", "camera-freeze:ms=abc"], "ms must be a number, got 'abc'"),
         (["--scene", "no_such_scene"], "no_such_scene"),
         (["--mocap-rate-hz", "0"], "--mocap-rate-hz must be in (0, 1000]"),
-        (["--start", "1.2", "0.0"], "inside an obstacle of room"),
+        (["--start", "1.0", "-0.9"], "inside an obstacle of lab"),
     ],
 )
 def test_bad_input_is_one_line_and_a_non_zero_exit(args: list[str], message: str) -> None:
     result = subprocess.run(
-        [sys.executable, "-m", "sim.sitl", *args, "--bus-port", "19890", "--control-port", "19891"],
+        [sys.executable, "-m", "sim.sitl", *args, *ALTERNATE_PORTS],
         cwd=ROOT,
         capture_output=True,
         text=True,

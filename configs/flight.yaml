@@ -1,0 +1,37 @@
+# The hardware flight profile of `python -m flight.fly`: edit it for your lab.
+# See README "Flying a real Crazyflie". configs/sitl.yaml is the same profile pointed at
+# the loopback stand-ins of `python -m sim.sitl`.
+version: 1
+radio:
+  uri: radio://0/80/2M/E7E7E7E7E7  # cfclient's scan shows yours
+  connect_timeout_s: 10.0
+  connect_attempts: 3
+mocap:
+  system: optitrack
+  host: 192.168.1.100              # the Motive PC (an IPv4 address, not a name)
+  port_command: 1510
+  rigid_body: cf1                  # created in Motive with the Crazyflie facing +x, Up axis Z
+camera:
+  source: tcp://192.168.4.1:5000   # the AI-deck's access point; or 0 for a UVC receiver
+  width_px: 324
+  height_px: 324
+  horizontal_fov_deg: 87.0         # from your calibration (OpenCV)
+  distortion: [0.0, 0.0, 0.0, 0.0, 0.0]
+  offset_m: [0.03, 0.0, 0.0]       # lens in the body frame
+  pitch_deg: 0.0
+geofence:                          # the volume the drone may use, well inside the nets
+  min_m: [-1.5, -1.5, 0.0]
+  max_m: [2.5, 2.0, 2.0]
+vehicle:
+  controller: mellinger
+  trajectory: stream
+  takeoff_height_m: 1.0
+  takeoff_duration_s: 2.5
+perception:
+  endpoint: spawn
+  timeout_s: 0.5
+preflight:
+  battery_min_v: 3.8
+  mocap_min_rate_hz: 90.0
+  estimate_agreement_m: 0.05
+  max_tilt_deg: 10.0

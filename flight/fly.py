@@ -1,0 +1,285 @@
+"""``python -m flight.fly --goal X Y Z``: fly a real Crazyflie to a goal on its camera.
+
+The profile (``--config``, default ``configs/flight.yaml``) names the radio, the
+OptiTrack server and rigid body, the camera, the geofence and the perception worker.
+In order: the perception worker starts (its own process, or a remote one) and answers;
+the camera streams; mocap sees the rigid body Z-up; the Crazyflie connects, gets the
+Kalman estimator and the controller, and every mocap pose is forwarded to it; its
+estimator is reset and converges. Then the checks before take-off run (a table; any
+failure refuses to arm; ``--dry-run`` stops there). It arms, takes off, flies the
+navigation loop (setpoints at 100 Hz while the network thinks on its worker) and lands
+once at the goal. Ctrl+C lands where it is; a second Ctrl+C stops the motors.
+
+Exit code: 0 on success, 1 on a failed flight or a failed check, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import signal
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import ExitStack
+from pathlib import Path
+
+import numpy as np
+
+from flight.camera import AiDeckCamera, NetworkCamera, NetworkView, VideoCaptureCamera
+from flight.config import ConfigError
+from flight.crazyflie import CrazyflieError, CrazyflieVehicle
+from flight.hardware_profile import FlightProfile, load_flight_profile
+from flight.interfaces import Policy
+from flight.loop import FlightResult, NavigationLoop, Outcome
+from flight.mocap import MocapError, MocapPoseSource
+from flight.pacing import WallClock
+from flight.perception_worker import PerceptionError, RemotePolicy, WorkerProcess
+from flight.policies import DirectPolicy
+from flight.preflight import PreflightInputs, format_table, run_checks
+from flight.types import VehicleState
+from sim.profile import SimProfile, load_sim_profile
+
+DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "flight.yaml"
+REPO_ROOT = DEFAULT_CONFIG.parent.parent
+POLICIES = ("learned", "direct")
+FIRST_FRAME_TIMEOUT_S = 10.0
+FIRST_POSE_TIMEOUT_S = 5.0
+GIL_SWITCH_INTERVAL_S = 0.0005
+
+
+class StartError(RuntimeError):
+    """A step before take-off failed; nothing was armed."""
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="python -m flight.fly",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--goal", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"))
+    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="flight profile YAML")
+    parser.add_argument("--uri", help="Crazyflie URI (overrides radio.uri)")
+    parser.add_argument("--model", type=Path, help="model file (overrides perception.model)")
+    parser.add_argument("--policy", default="learned", choices=POLICIES)
+    parser.add_argument("--dry-run", action="store_true", help="connect and check, do not arm")
+    parser.add_argument("--json", type=Path, metavar="PATH", help="write the outcome as JSON")
+    return parser.parse_args(argv)
+
+
+class HardwareFlight:
+    """The parts of one flight, started in order and stopped in reverse."""
+
+    def __init__(self, profile: FlightProfile, policy_name: str, model: Path | None) -> None:
+        self.profile = profile
+        self.clock = WallClock()
+        self.stack = ExitStack()
+        self.navigation_started_s = math.inf
+        try:
+            self.policy: Policy = self._start_policy(policy_name, model)
+            self.source = self._start_camera()
+            self.mocap = MocapPoseSource(profile.mocap, self.clock.now_s)
+            self.mocap.start()
+            self.stack.callback(self.mocap.stop)
+            self.mocap.wait_for_pose(FIRST_POSE_TIMEOUT_S)
+            self.vehicle = CrazyflieVehicle(profile.radio, profile.vehicle, self.clock.now_s)
+            self.stack.callback(self.vehicle.close)
+            self.vehicle.connect()
+            self.mocap.add_listener(self.vehicle.forward_pose)
+            self.vehicle.reset_estimator()
+        except BaseException:
+            self.stack.close()
+            raise
+
+    def _start_policy(self, name: str, model: Path | None) -> Policy:
+        if name == "direct":
+            return DirectPolicy()
+        endpoint = self.profile.perception.endpoint
+        if endpoint == "spawn":
+            worker = WorkerProcess(model)
+            self.stack.callback(worker.stop)
+            endpoint = worker.endpoint
+        remote = RemotePolicy(endpoint, self.profile.perception.timeout_s)
+        self.stack.callback(remote.close)
+        remote.ping()
+        return remote
+
+    def _start_camera(self) -> AiDeckCamera | VideoCaptureCamera:
+        camera = self.profile.camera
+        source: AiDeckCamera | VideoCaptureCamera
+        if camera.is_aideck:
+            source = AiDeckCamera(camera, self.clock.now_s)
+        else:
+            source = VideoCaptureCamera(camera.source, self.clock.now_s)
+        source.start()
+        self.stack.callback(source.stop)
+        deadline = time.monotonic() + FIRST_FRAME_TIMEOUT_S
+        while source.latest() is None:
+            if time.monotonic() > deadline:
+                why = getattr(source, "error", None) or "no frame"
+                raise StartError(f"camera {camera.source}: {why} in {FIRST_FRAME_TIMEOUT_S} s")
+            time.sleep(0.02)
+        return source
+
+    def preflight(self, goal: tuple[float, float, float]) -> tuple[bool, str]:
+        """Run the checks: (all passed, the table)."""
+        frame = self.source.latest()
+        ping = self.policy.ping if isinstance(self.policy, RemotePolicy) else None
+        inputs = PreflightInputs(
+            telemetry=self.vehicle.telemetry(),
+            telemetry_age_s=self.vehicle.telemetry_age_s,
+            estimate=self.vehicle.state(),
+            mocap_pose=self.mocap.latest(),
+            mocap_rate_hz=self.mocap.rate_hz,
+            mocap_age_s=self.mocap.age_s,
+            frame=frame,
+            frame_age_s=math.inf if frame is None else self.clock.now_s() - frame.stamp_s,
+            perception=None
+            if ping is None
+            else lambda: f"answers, model {ping()['model_sha256'][:12]}",
+            goal_m=goal,
+        )
+        results = run_checks(self.profile, inputs)
+        return all(result.passed for result in results), format_table(results)
+
+    def fly(self, goal: tuple[float, float, float], training: SimProfile) -> FlightResult:
+        """Arm, take off, navigate (landing at the goal, or on Ctrl+C)."""
+        setup = self.profile.vehicle
+        self.vehicle.arm()
+        start = self.vehicle.state().position_m
+        self.vehicle.takeoff(float(start[2]) + setup.takeoff_height_m, setup.takeoff_duration_s)
+        self.clock.sleep_until_s(self.clock.now_s() + setup.takeoff_duration_s + 0.5)
+        interrupts = _Interrupts(self.vehicle)
+        camera = NetworkCamera(self.source, NetworkView(self.profile.camera, training.camera))
+        with ThreadPoolExecutor(1, thread_name_prefix="decide") as decider:
+            loop = NavigationLoop(
+                self.vehicle,
+                camera,
+                self.clock,
+                self.policy,
+                dataclasses.replace(training.navigation, after_arrival="land"),
+                checks=[interrupts.check],
+                decider=decider,
+            )
+            switch_interval_s = sys.getswitchinterval()
+            sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)  # the loop thread waits less
+            try:
+                with interrupts:
+                    self.navigation_started_s = self.clock.now_s()
+                    print(f"navigating to {list(goal)}", flush=True)
+                    return loop.fly_to(goal)
+            finally:
+                sys.setswitchinterval(switch_interval_s)
+
+
+class _Interrupts:
+    """Ctrl+C: the first asks the loop to land, the second stops the motors."""
+
+    def __init__(self, vehicle: CrazyflieVehicle) -> None:
+        self._vehicle = vehicle
+        self.count = 0
+
+    def check(self, now_s: float, state: VehicleState) -> Outcome | None:
+        return "landed" if self.count else None
+
+    def _handle(self, *_: object) -> None:
+        self.count += 1
+        print("\nCtrl+C: landing" if self.count == 1 else "\nCtrl+C again: motors off", flush=True)
+        if self.count > 1:
+            self._vehicle.emergency_stop()
+
+    def __enter__(self) -> _Interrupts:
+        self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        signal.signal(signal.SIGINT, self._previous)
+
+
+def link_figures(flight: HardwareFlight, start_s: float) -> dict[str, float]:
+    """Setpoint stream and mocap forwarding figures of the flight, host side."""
+    stamps = np.array([t for t in flight.vehicle.setpoint_stamps_s if t >= start_s])
+    gaps_ms = np.diff(stamps) * 1000.0 if len(stamps) > 1 else np.array([math.inf])
+    span_s = stamps[-1] - stamps[0] if len(stamps) > 1 else math.inf
+    delays = np.array(flight.vehicle.extpose_delays_ms or [math.inf])
+    return {
+        "setpoint_rate_hz": (len(stamps) - 1) / span_s,
+        "setpoint_gap_p99_ms": float(np.percentile(gaps_ms, 99)),
+        "setpoint_gap_max_ms": float(gaps_ms.max()),
+        "mocap_rate_hz": flight.mocap.rate_hz,
+        "mocap_to_extpose_p99_ms": float(np.percentile(delays, 99)),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Fly; exit 0 on success, 1 on a failed flight or check, 2 on bad input."""
+    args = parse_args(argv)
+    goal = (float(args.goal[0]), float(args.goal[1]), float(args.goal[2]))
+    if not all(math.isfinite(v) for v in goal):
+        print("error: --goal must be three finite numbers", file=sys.stderr)
+        return 2
+    try:
+        profile = load_flight_profile(args.config)
+        if args.uri:
+            profile = dataclasses.replace(
+                profile, radio=dataclasses.replace(profile.radio, uri=args.uri)
+            )
+        training = load_sim_profile(REPO_ROOT / profile.training_profile)
+        model = args.model or (Path(profile.perception.model) if profile.perception.model else None)
+        if model is not None and not model.is_file():
+            raise ConfigError(f"--model {model}: no such file")
+        if not profile.geofence.contains(list(goal)):
+            raise ConfigError(
+                f"--goal {list(goal)} is outside the geofence {profile.geofence.min_m}.."
+                f"{profile.geofence.max_m} ({args.config})"
+            )
+    except (ConfigError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    started_wall_s = time.monotonic()
+    try:
+        flight = HardwareFlight(profile, args.policy, model)
+    except (StartError, CrazyflieError, MocapError, PerceptionError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    with flight.stack:
+        passed, table = flight.preflight(goal)
+        print(table, flush=True)
+        if not passed or args.dry_run:
+            print("preflight: " + ("all passed" if passed else "FAILED, not arming"))
+            return 0 if passed else 1
+        result = flight.fly(goal, training)
+        record = {
+            "success": result.outcome == "reached",
+            "outcome": result.outcome,
+            "collided": False,
+            "final_distance_m": round(result.final_distance_m, 4),
+            "time_s": round(result.time_s, 3),
+            "path_length_m": round(result.path_length_m, 4),
+            "min_clearance_m": None,
+            "replans": result.replans,
+            "policy": args.policy,
+            "scene": None,
+            "wall_time_s": round(time.monotonic() - started_wall_s, 3),
+            "seed": None,
+            **{
+                k: round(v, 3) for k, v in link_figures(flight, flight.navigation_started_s).items()
+            },
+        }
+    print(
+        f"{'SUCCESS' if record['success'] else 'FAILURE'}: {result.outcome} in "
+        f"{result.time_s:.2f} s, final distance {result.final_distance_m:.3f} m, "
+        f"{result.replans} decisions, setpoints {record['setpoint_rate_hz']:.1f} Hz "
+        f"(gap p99 {record['setpoint_gap_p99_ms']:.1f} ms)"
+    )
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(record, indent=2) + "\n")
+    return 0 if record["success"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

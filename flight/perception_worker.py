@@ -1,0 +1,199 @@
+"""``python -m flight.perception_worker``: the network in a process of its own, behind ZeroMQ.
+
+The flight process sends each decision's image and state on a REQ socket and waits at
+most its timeout, so the setpoint stream and the mocap forwarding never wait on torch;
+the worker may run on another machine (``--bind tcp://0.0.0.0:5560`` there, and
+``perception.endpoint: tcp://HOST:5560`` in the flight profile).
+
+Messages: a request is two frames, a JSON header (``goal_heading_m``,
+``velocity_heading_mps``, ``yaw_rate_radps``, ``shape``) and the RGB bytes; or one frame
+``{"ping": true}``. The reply is JSON: ``waypoint`` ``[x, y, z, yaw]`` (heading frame)
+and ``latency_ms``, the model's ``model_sha256`` for a ping, or ``error``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zmq
+
+from flight.types import Observation, Waypoint
+
+READY = "perception worker ready:"
+START_TIMEOUT_S = 120.0
+
+
+class PerceptionError(RuntimeError):
+    """The worker did not answer in time or answered with an error."""
+
+
+def serve(bind: str, model_path: Path | None) -> None:
+    """Answer requests until interrupted; print the ready line with the bound endpoint."""
+    from perception.model import SHIPPED_MODEL, file_sha256, load_model
+    from perception.policy import LearnedPolicy
+
+    path = Path(model_path or SHIPPED_MODEL)
+    policy = LearnedPolicy(load_model(path))
+    sha256 = file_sha256(path)
+    socket: zmq.Socket[Any] = zmq.Context.instance().socket(zmq.REP)
+    socket.setsockopt(zmq.LINGER, 0)
+    socket.bind(bind)
+    print(f"{READY} {socket.getsockopt_string(zmq.LAST_ENDPOINT)} model {path}", flush=True)
+    while True:
+        frames = socket.recv_multipart()
+        try:
+            header = json.loads(frames[0])
+            if header.get("ping"):
+                answer: dict[str, Any] = {"ready": True, "model_sha256": sha256}
+            else:
+                started = time.perf_counter()
+                rgb = np.frombuffer(frames[1], np.uint8).reshape(header["shape"])
+                waypoint = policy.waypoint(
+                    rgb,
+                    np.array(header["goal_heading_m"]),
+                    np.array(header["velocity_heading_mps"]),
+                    float(header["yaw_rate_radps"]),
+                )
+                answer = {
+                    "waypoint": waypoint.as_array().tolist(),
+                    "latency_ms": (time.perf_counter() - started) * 1000.0,
+                }
+        except (ValueError, KeyError, IndexError, TypeError) as error:
+            answer = {"error": f"bad request: {error}"}
+        socket.send_string(json.dumps(answer))
+
+
+class RemotePolicy:
+    """The learned policy in a worker, as a :class:`flight.interfaces.Policy`.
+
+    A request that times out closes its socket (a REQ socket cannot go on after a lost
+    reply) and the next one opens a fresh one.
+    """
+
+    name = "learned"
+    needs_image = True
+
+    def __init__(self, endpoint: str, timeout_s: float) -> None:
+        self.endpoint = endpoint
+        self._timeout_ms = int(timeout_s * 1000)
+        self._context: zmq.Context[Any] = zmq.Context.instance()
+        self._socket: zmq.Socket[Any] | None = None
+        self.latencies_ms: list[float] = []
+
+    def ping(self) -> dict[str, Any]:
+        """The worker's answer to a ping (its model's SHA-256).
+
+        Raises:
+            PerceptionError: no answer in time.
+        """
+        return self._request([json.dumps({"ping": True}).encode()])
+
+    def propose(self, observation: Observation) -> Waypoint:
+        """The network's waypoint for ``observation``.
+
+        Raises:
+            PerceptionError: no frame, no answer in time, an error or a non-finite waypoint.
+        """
+        if observation.image is None:
+            raise PerceptionError("no camera frame to decide on")
+        rgb = np.ascontiguousarray(observation.image.rgb, dtype=np.uint8)
+        header = {
+            "goal_heading_m": observation.goal_heading_m.tolist(),
+            "velocity_heading_mps": observation.velocity_heading_mps.tolist(),
+            "yaw_rate_radps": observation.yaw_rate_radps,
+            "shape": list(rgb.shape),
+        }
+        answer = self._request([json.dumps(header).encode(), rgb.tobytes()])
+        waypoint = np.asarray(answer["waypoint"], dtype=float)
+        if waypoint.shape != (4,) or not np.isfinite(waypoint).all():
+            raise PerceptionError(f"the worker proposed a bad waypoint {answer['waypoint']}")
+        self.latencies_ms.append(float(answer["latency_ms"]))
+        return Waypoint(waypoint[:3], float(waypoint[3]))
+
+    def close(self) -> None:
+        """Close the socket."""
+        if self._socket is not None:
+            self._socket.close()
+            self._socket = None
+
+    def _request(self, frames: list[bytes]) -> dict[str, Any]:
+        if self._socket is None:
+            self._socket = self._context.socket(zmq.REQ)
+            self._socket.setsockopt(zmq.LINGER, 0)
+            self._socket.setsockopt(zmq.RCVTIMEO, self._timeout_ms)
+            self._socket.connect(self.endpoint)
+        self._socket.send_multipart(frames)
+        try:
+            answer: dict[str, Any] = json.loads(self._socket.recv_string())
+        except zmq.Again:
+            self.close()
+            raise PerceptionError(
+                f"the perception worker at {self.endpoint} did not answer in {self._timeout_ms} ms"
+            ) from None
+        if "error" in answer:
+            raise PerceptionError(f"the perception worker refused: {answer['error']}")
+        return answer
+
+
+class WorkerProcess:
+    """A worker started on this machine (``perception.endpoint: spawn``)."""
+
+    def __init__(self, model: Path | None) -> None:
+        command = [sys.executable, "-m", "flight.perception_worker", "--bind", "tcp://127.0.0.1:*"]
+        if model is not None:
+            command += ["--model", str(model)]
+        self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+        self.endpoint = self._wait_ready()
+
+    def _wait_ready(self) -> str:
+        lines: list[str] = []
+        stdout = self.process.stdout
+        assert stdout is not None
+        reader = threading.Thread(target=lambda: lines.append(stdout.readline()), daemon=True)
+        reader.start()
+        reader.join(START_TIMEOUT_S)
+        if not lines or not lines[0].startswith(READY):
+            self.stop()
+            raise PerceptionError("the perception worker did not start (see its messages above)")
+        return lines[0].split()[3]
+
+    def stop(self) -> None:
+        """Stop the worker."""
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(5.0)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Serve until interrupted."""
+    parser = argparse.ArgumentParser(prog="python -m flight.perception_worker", description=__doc__)
+    parser.add_argument("--bind", default="tcp://127.0.0.1:5560", help="ZeroMQ endpoint to bind")
+    parser.add_argument("--model", type=Path, help="model file (default: the shipped one)")
+    args = parser.parse_args(argv)
+    if args.model is not None and not args.model.is_file():
+        print(f"error: --model {args.model} is not a file", file=sys.stderr)
+        return 2
+    try:
+        serve(args.bind, args.model)
+    except KeyboardInterrupt:
+        return 0
+    except zmq.ZMQError as error:
+        print(f"error: cannot bind {args.bind}: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

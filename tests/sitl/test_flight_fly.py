@@ -1,0 +1,125 @@
+"""``python -m flight.fly`` through the stand-ins: the hardware path, flown end to end.
+
+The link figures are read on the simulated Crazyflie's side (``link-stats``). The bars
+of the hardware flight (setpoint gap p99 <= 15 ms, mocap to extpose p99 <= 5 ms) are
+measured on a quiet machine (README); here, on a shared CI machine with the stand-ins,
+the worker and the test on two cores, the test allows a margin on those two.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from sitl_clients import distance
+
+from sim.sitl.bus import ControlClient
+from sim.sitl.launch import ROOT
+
+GOAL = [2.0, 1.0, 1.0]
+FLY = [sys.executable, "-m", "flight.fly", "--config", "configs/sitl.yaml"]
+
+
+def start_flight(tmp_path: Path, *args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [*FLY, "--goal", *map(str, GOAL), "--json", str(tmp_path / "out.json"), *args],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
+def watch_until(process: subprocess.Popen[str], text: str, lines: list[str]) -> None:
+    """Collect the flight's output on a thread; return once ``text`` was printed."""
+    seen = threading.Event()
+
+    def read() -> None:
+        assert process.stdout is not None
+        for line in process.stdout:
+            lines.append(line)
+            if text in line:
+                seen.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    assert seen.wait(120.0), "".join(lines)
+
+
+def track(
+    control: ControlClient, stop: threading.Event, rows: list[tuple[float, list[float]]]
+) -> None:
+    while not stop.is_set():
+        rows.append((time.monotonic(), control.request("status")["position_m"]))
+        time.sleep(0.05)
+
+
+def test_flies_the_shipped_model_to_the_goal_and_lands_below_it(
+    control: ControlClient, tmp_path: Path
+) -> None:
+    lines: list[str] = []
+    flight = start_flight(tmp_path)
+    watch_until(flight, "navigating", lines)
+    assert flight.wait(120) == 0, "".join(lines)
+    record = json.loads((tmp_path / "out.json").read_text())
+    assert record["success"] and record["outcome"] == "reached" and record["policy"] == "learned"
+    status = control.request("status")
+    assert not status["collided"] and not status["motors_running"]
+    assert status["position_m"][2] < 0.05 and distance(status["position_m"][:2], GOAL[:2]) < 0.35
+    link = control.request("link-stats")
+    assert abs(link["setpoint_rate_hz"] - 100.0) <= 2.0
+    assert link["setpoint_gap_p99_ms"] <= 20.0 and link["setpoint_gap_max_ms"] < 100.0
+    assert link["mocap_to_extpose_p99_ms"] <= 10.0
+    assert link["extposes_matched"] > 100
+    for key in (
+        "setpoint_rate_hz",
+        "setpoint_gap_p99_ms",
+        "mocap_rate_hz",
+        "mocap_to_extpose_p99_ms",
+    ):
+        assert np.isfinite(record[key])
+
+
+def test_killing_the_perception_worker_in_flight_holds_then_lands(
+    control: ControlClient, tmp_path: Path
+) -> None:
+    lines: list[str] = []
+    flight = start_flight(tmp_path)
+    watch_until(flight, "navigating", lines)
+    time.sleep(1.0)
+    children = subprocess.run(
+        ["ps", "-o", "pid=,args=", "--ppid", str(flight.pid)], capture_output=True, text=True
+    ).stdout.splitlines()
+    (worker,) = [int(row.split()[0]) for row in children if "flight.perception_worker" in row]
+    rows: list[tuple[float, list[float]]] = []
+    stop = threading.Event()
+    tracker = threading.Thread(target=track, args=(control, stop, rows), daemon=True)
+    tracker.start()
+    killed_s = time.monotonic()
+    subprocess.run(["kill", "-9", str(worker)], check=True)
+    code = flight.wait(60)
+    stop.set()
+    tracker.join()
+    output = "".join(lines)
+    assert code == 1, output
+    record = json.loads((tmp_path / "out.json").read_text())
+    assert record["outcome"] == "landed", output
+    status = control.request("status")
+    assert not status["collided"] and not status["motors_running"]
+    assert status["position_m"][2] < 0.05
+    after = [(t - killed_s, p) for t, p in rows]
+    at_kill = after[0][1]
+    # The segment in flight ends at its waypoint (at most the view cone's 1.5 m ahead); the
+    # next decision finds no worker within a period and its timeout, then it brakes and holds.
+    assert max(distance(p[:2], at_kill[:2]) for _, p in after) < 1.6  # no fly-away
+    times = np.array([t for t, _ in after])
+    heights = np.array([p[2] for _, p in after])
+    held = [p for t, p in after if t > 2.2]  # braked: it holds, then lands where it is
+    assert held and max(distance(p[:2], held[0][:2]) for p in held) < 0.15
+    descent = -np.diff(heights) / np.diff(times)
+    assert descent.max() < 1.0  # landed, not fell (free fall from 1 m reaches 4 m/s)
+    assert "decision-" in output or "no decision" in output or record["replans"] >= 1
