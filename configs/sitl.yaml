@@ -11,8 +11,11 @@ mocap:
   rigid_body: cf1
 camera:
   source: tcp://127.0.0.1:5000     # the AI-deck's CPX over TCP (its Wi-Fi port)
-  width_px: 324
-  height_px: 324
+  # The stand-in renders at the network's own size, so a rehearsal flies the network on the
+  # images it was trained on. 324 x 324 rehearses the AI-deck's full frame: the network's
+  # view then area-downsamples it, and the shipped model flies worse on the softer image.
+  width_px: 128
+  height_px: 128
   horizontal_fov_deg: 90.0
 geofence:                          # the lab scene (sim.sitl's default), 0.3 m inside its walls
   min_m: [-1.2, -1.7, 0.0]

@@ -31,8 +31,10 @@ def control(sitl: SitlProcess) -> ControlClient:
     return client
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def mocap(sitl: SitlProcess) -> Iterator[Mocap]:
+    """A motioncapture client for one module's tests: NatNet unicast reaches one socket
+    per host port, so it must be gone before flight.fly connects its own."""
     client = Mocap()
     yield client
     client.close()

@@ -30,7 +30,7 @@ class Mocap:
     """The real motioncapture client, read on its own thread; forwards to a Crazyflie."""
 
     def __init__(self) -> None:
-        self.client = motioncapture.connect(
+        self.client: Any = motioncapture.connect(
             "optitrack",
             {"hostname": PROFILE.mocap.host, "port_command": str(PROFILE.mocap.port_command)},
         )
@@ -54,8 +54,10 @@ class Mocap:
         return [frame for frame in list(self.frames) if frame[0] >= start_s]
 
     def close(self) -> None:
+        """Stop reading and release the client's data socket."""
         self._stop.set()
         self._thread.join(2.0)
+        del self.client
 
 
 @contextlib.contextmanager
