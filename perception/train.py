@@ -17,6 +17,7 @@ import json
 import sys
 import time
 import zlib
+from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -187,7 +188,7 @@ def _mse(
 
 
 def train_model(
-    data_dir: Path,
+    data_dir: Path | Sequence[Path],
     out: Path,
     encoder_checkpoint: Path = DEFAULT_ENCODER,
     epochs: int = 40,
@@ -198,7 +199,8 @@ def train_model(
     mirror: bool = True,
     colour_copies: int = COLOUR_COPIES,
 ) -> WaypointModel:
-    """Train on every flight in ``data_dir`` and save the model to ``out`` with its losses
+    """Train on every flight in ``data_dir`` (one data folder or several) and save the
+    model to ``out`` with its losses
     (``OUT.csv``, ``OUT.png``) and its model card (``OUT.json``: settings and data).
 
     With ``mirror`` every sample is also used left-right mirrored (image, goal, velocity,
@@ -210,9 +212,12 @@ def train_model(
         ValueError: the folder holds no flights.
     """
     started_s = time.monotonic()
-    files = flight_files(data_dir)
-    if not files:
-        raise ValueError(f"{data_dir} holds no flight files (run tools.datagen first)")
+    folders = [Path(data_dir)] if isinstance(data_dir, str | Path) else [Path(d) for d in data_dir]
+    per_folder = [flight_files(folder) for folder in folders]
+    files = [path for folder_files in per_folder for path in folder_files]
+    empty = [str(folder) for folder, found in zip(folders, per_folder, strict=True) if not found]
+    if empty:
+        raise ValueError(f"{', '.join(empty)} holds no flight files (run tools.datagen first)")
     encoder = load_encoder(encoder_kind, encoder_checkpoint)
     name = encoder_id(encoder_checkpoint)
     samples = load_samples(files)
@@ -225,20 +230,28 @@ def train_model(
     views += [(False, look) for look in range(1, colour_copies + 1)]
     mirrored_state = state_vector(*mirror_inputs(goal, velocity, yaw_rate))
     features = np.concatenate(
-        [cached_features(encoder, name, data_dir, files, flip, look) for flip, look in views]
+        [
+            np.concatenate(
+                [
+                    cached_features(encoder, name, folder, found, flip, look)
+                    for folder, found in zip(folders, per_folder, strict=True)
+                ]
+            )
+            for flip, look in views
+        ]
     )
     state = np.concatenate([mirrored_state if flip else plain_state for flip, _ in views])
     targets = np.concatenate([mirror_waypoints(targets) if flip else targets for flip, _ in views])
     validation = np.concatenate([validation] * len(views))
     decoder, history = train_decoder(features, state, targets, validation, epochs, seed, config)
-    manifest = read_manifest(data_dir)
+    manifests = [read_manifest(folder) for folder in folders]
     metadata: dict[str, Any] = {
         "data": {
-            "folder": str(data_dir),
+            "folder": str(folders[0]) if len(folders) == 1 else [str(f) for f in folders],
             "samples": len(samples),
             "flights": len(files),
             "validation_samples": int(validation.sum()),
-            "manifest": manifest,
+            "manifest": manifests[0] if len(folders) == 1 else manifests,
         },
         "encoder_sha256": file_sha256(encoder_checkpoint),
         "epochs": epochs,
@@ -303,7 +316,9 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--data", type=Path, required=True, help="tools.datagen output folder")
+    parser.add_argument(
+        "--data", type=Path, nargs="+", required=True, help="tools.datagen output folder(s)"
+    )
     parser.add_argument("--out", type=Path, required=True, help="model file to write (.pt)")
     parser.add_argument(
         "--encoder-kind",

@@ -15,7 +15,7 @@ import zmq
 from flight.camera import NetworkView, decode_image
 from flight.camera_config import CameraConfig
 from flight.config import ConfigError
-from flight.hardware_profile import SITL_PROFILE, load_flight_profile
+from flight.hardware_profile import SITL_PROFILE, CameraStreamConfig, load_flight_profile
 from flight.interfaces import Telemetry
 from flight.perception_worker import PerceptionError, RemotePolicy
 from flight.preflight import PreflightInputs, format_table, run_checks
@@ -40,7 +40,7 @@ def test_raw_bayer_and_jpeg_decode_back_to_the_image() -> None:
 
 
 def test_network_view_reprojects_onto_the_training_pinhole() -> None:
-    camera = PROFILE.camera  # 324 x 324, 90 degrees
+    camera = CameraStreamConfig(width_px=324, height_px=324, horizontal_fov_deg=90.0)
     network = CameraConfig(width_px=128, height_px=128, horizontal_fov_deg=45.0)
     image = np.zeros((camera.height_px, camera.width_px, 3), np.uint8)
     cv2.circle(image, (162, 162), 40, (255, 255, 255), -1)  # 40 px radius at f = 162 px

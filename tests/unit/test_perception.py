@@ -250,6 +250,19 @@ def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Pat
     assert np.allclose(loaded.predict(images, goal, zeros, np.zeros(2)), expected, atol=1e-6)
 
 
+def test_train_model_takes_several_data_folders(tmp_path: Path) -> None:
+    first, second = tmp_path / "a", tmp_path / "b"
+    make_folder(first, 6, 4)
+    make_folder(second, 4, 4)
+    encoder = write_encoder(tmp_path / "enc.pt")
+    model = train_model([first, second], tmp_path / "m.pt", encoder, epochs=2, colour_copies=0)
+    assert model.metadata["data"]["samples"] == 48 + 32
+    assert model.metadata["data"]["folder"] == [str(first), str(second)]
+    assert (second / "features").is_dir()  # each folder keeps its own feature cache
+    with pytest.raises(ValueError, match="holds no flight files"):
+        train_model([first, tmp_path / "empty"], tmp_path / "n.pt", encoder, epochs=1)
+
+
 def test_model_file_errors_name_the_file(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match=r"nothing\.pt"):
         load_model(tmp_path / "nothing.pt")
