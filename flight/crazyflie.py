@@ -5,7 +5,9 @@
 and starts the telemetry log blocks: the state estimate and attitude at 100 Hz, battery,
 supervisor flags and the Kalman position variances at 10 Hz. While connected a thread
 pings the emergency-stop watchdog every 0.25 s, so that the vehicle stops within a
-second if this process dies or the link is lost. Mocap poses are forwarded with
+second if this process dies or the link is lost. With ``vehicle.trajectory: upload``
+the loop hands each plan to :meth:`CrazyflieVehicle.fly_plan`, which uploads it to the
+high-level commander, instead of streaming it. Mocap poses are forwarded with
 ``send_extpose`` by :meth:`forward_pose`, which the pose source calls from its own thread.
 
 Units on the wire: cflib's full-state setpoint multiplies the body rates by 1000 and
@@ -18,17 +20,20 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import cflib.crtp
 import numpy as np
 from cflib.crazyflie import Crazyflie
 from cflib.crazyflie.log import LogConfig
+from cflib.crazyflie.mem import MemoryElement, Poly4D
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
 from flight.cache import cache_root
 from flight.hardware_profile import RadioConfig, VehicleSetup
 from flight.interfaces import Telemetry
 from flight.types import FullStateSetpoint, Pose, VehicleState
+from planning.polynomial import PiecewisePolynomial
 
 CONTROLLERS = {"pid": 1, "mellinger": 2, "indi": 3, "brescianini": 4}
 ESTIMATOR_KALMAN = 2
@@ -38,6 +43,8 @@ HEALTH_PERIOD_MS = 100
 SUPERVISOR_BITS = {"armed": 1, "flying": 4, "tumbled": 5, "locked": 6, "crashed": 7}
 """``supervisor.info`` bit of each flag (the firmware's ``supervisor.c``)."""
 VARIANCE_WINDOW = 10
+POLY4D_BYTES = 132
+TRAJECTORY_HALF_BYTES = 2048  # of the firmware's 4096-byte trajectory memory
 
 
 class CrazyflieError(RuntimeError):
@@ -78,6 +85,8 @@ class CrazyflieVehicle:
         """Host times of every setpoint sent (the setpoint rate and gaps)."""
         self.extpose_delays_ms: list[float] = []
         """Host time from each mocap pose's arrival to its ``send_extpose``."""
+        self._trajectory_memory: Any = None
+        self._trajectory_slot = 1
 
     @property
     def cf(self) -> Crazyflie:
@@ -293,6 +302,33 @@ class CrazyflieVehicle:
             float(rates[2]),
         )
         self.setpoint_stamps_s.append(self._now_s())
+
+    def fly_plan(self, plan: PiecewisePolynomial) -> None:
+        """Upload ``plan``'s Poly4D pieces to the trajectory memory and start it now.
+
+        Two halves of the memory take turns, so the trajectory being flown is never
+        overwritten. Streaming, if any, ends first (the high-level commander takes over).
+
+        Raises:
+            CrazyflieError: the plan does not fit half the memory, or the upload failed.
+        """
+        if len(plan.pieces) * POLY4D_BYTES > TRAJECTORY_HALF_BYTES:
+            raise CrazyflieError(f"a plan of {len(plan.pieces)} pieces does not fit the memory")
+        if self._trajectory_memory is None:
+            (self._trajectory_memory,) = self.cf.mem.get_mems(MemoryElement.TYPE_TRAJ)[:1]
+        memory = self._trajectory_memory
+        self._trajectory_slot ^= 1
+        offset = self._trajectory_slot * TRAJECTORY_HALF_BYTES
+        memory.trajectory = [
+            Poly4D(piece.duration_s, *(Poly4D.Poly(list(row)) for row in piece.coeffs))
+            for piece in plan.pieces
+        ]
+        if not memory.write_data_sync(start_addr=offset):
+            raise CrazyflieError("the trajectory upload failed")
+        commander = self.cf.high_level_commander
+        trajectory_id = 1 + self._trajectory_slot
+        commander.define_trajectory(trajectory_id, offset, len(plan.pieces))
+        commander.start_trajectory(trajectory_id, 1.0, relative_position=False)
 
     def stop(self) -> None:
         """Motors off."""

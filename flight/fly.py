@@ -163,6 +163,7 @@ class HardwareFlight:
                 dataclasses.replace(training.navigation, after_arrival="land"),
                 checks=[interrupts.check],
                 decider=decider,
+                plan_sink=self.vehicle.fly_plan if setup.trajectory == "upload" else None,
             )
             switch_interval_s = sys.getswitchinterval()
             sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)  # the loop thread waits less
@@ -199,19 +200,24 @@ class _Interrupts:
         signal.signal(signal.SIGINT, self._previous)
 
 
-def link_figures(flight: HardwareFlight, start_s: float) -> dict[str, float]:
-    """Setpoint stream and mocap forwarding figures of the flight, host side."""
+def link_figures(flight: HardwareFlight, start_s: float) -> dict[str, float | None]:
+    """Setpoint stream and mocap forwarding figures of the flight, host side (the
+    setpoint figures are None when the high-level commander flew uploaded plans)."""
     stamps = np.array([t for t in flight.vehicle.setpoint_stamps_s if t >= start_s])
-    gaps_ms = np.diff(stamps) * 1000.0 if len(stamps) > 1 else np.array([math.inf])
-    span_s = stamps[-1] - stamps[0] if len(stamps) > 1 else math.inf
-    delays = np.array(flight.vehicle.extpose_delays_ms or [math.inf])
-    return {
-        "setpoint_rate_hz": (len(stamps) - 1) / span_s,
-        "setpoint_gap_p99_ms": float(np.percentile(gaps_ms, 99)),
-        "setpoint_gap_max_ms": float(gaps_ms.max()),
-        "mocap_rate_hz": flight.mocap.rate_hz,
-        "mocap_to_extpose_p99_ms": float(np.percentile(delays, 99)),
+    delays = flight.vehicle.extpose_delays_ms
+    figures: dict[str, float | None] = {
+        "setpoint_rate_hz": None,
+        "setpoint_gap_p99_ms": None,
+        "setpoint_gap_max_ms": None,
+        "mocap_rate_hz": round(flight.mocap.rate_hz, 3),
+        "mocap_to_extpose_p99_ms": round(float(np.percentile(delays, 99)), 3) if delays else None,
     }
+    if len(stamps) > 1:
+        gaps_ms = np.diff(stamps) * 1000.0
+        figures["setpoint_rate_hz"] = round((len(stamps) - 1) / (stamps[-1] - stamps[0]), 3)
+        figures["setpoint_gap_p99_ms"] = round(float(np.percentile(gaps_ms, 99)), 3)
+        figures["setpoint_gap_max_ms"] = round(float(gaps_ms.max()), 3)
+    return figures
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -265,15 +271,13 @@ def main(argv: list[str] | None = None) -> int:
             "scene": None,
             "wall_time_s": round(time.monotonic() - started_wall_s, 3),
             "seed": None,
-            **{
-                k: round(v, 3) for k, v in link_figures(flight, flight.navigation_started_s).items()
-            },
+            **link_figures(flight, flight.navigation_started_s),
         }
     print(
         f"{'SUCCESS' if record['success'] else 'FAILURE'}: {result.outcome} in "
         f"{result.time_s:.2f} s, final distance {result.final_distance_m:.3f} m, "
-        f"{result.replans} decisions, setpoints {record['setpoint_rate_hz']:.1f} Hz "
-        f"(gap p99 {record['setpoint_gap_p99_ms']:.1f} ms)"
+        f"{result.replans} decisions, setpoints {record['setpoint_rate_hz']} Hz "
+        f"(gap p99 {record['setpoint_gap_p99_ms']} ms)"
     )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -176,12 +176,16 @@ class NavigationLoop:
         checks: Sequence[EpisodeCheck] = (),
         observer: FlightObserver | None = None,
         decider: Executor | None = None,
+        plan_sink: Callable[[PiecewisePolynomial], None] | None = None,
     ) -> None:
         """``decider`` runs the slow half of each decision (observe, ask the policy) off
         the loop, so that setpoints keep flowing while the policy thinks (real-time
-        flights). Without it each decision is taken within its tick (simulated time)."""
+        flights). Without it each decision is taken within its tick (simulated time).
+        With ``plan_sink`` each new plan goes to it from the time it is handed over (the
+        Crazyflie's high-level commander flies it) and no setpoints are streamed."""
         self._observer = observer
         self._decider = decider
+        self._plan_sink = plan_sink
         self._vehicle = vehicle
         self._camera = camera
         self._clock = clock
@@ -230,23 +234,25 @@ class NavigationLoop:
                         pending = None
                         next_replan_s = (asked_s if adopted else now_s) + config.replan_period_s
                         if adopted is None:
-                            plan, plan_start_s = self._brake(start), now_s
+                            plan, plan_start_s = self._hand_over(self._brake(start)), now_s
                         else:
                             observation, decision = adopted
                             decisions.append(decision)
-                            plan, plan_start_s, last_decision_s = decision.plan, now_s, now_s
+                            plan, plan_start_s = self._hand_over(decision.plan), now_s
+                            last_decision_s = now_s
                             if observer is not None:
                                 observer.decision(observation, decision)
                     elif pending is not None and now_s - asked_s > config.decision_timeout_s:
                         pending.cancel()
                         pending, next_replan_s = None, now_s
-                        plan = self._brake(plan.sample(now_s - plan_start_s))
+                        plan = self._hand_over(self._brake(plan.sample(now_s - plan_start_s)))
                         plan_start_s = now_s
                         detail = f"no waypoint after {config.decision_timeout_s} s: holding"
                         self._event(now_s, "decision-timeout", detail, "warning")
                     setpoint = setpoint_from_flat(plan.sample(now_s - plan_start_s))
-                    with pacer.stage("setpoint"):
-                        self._vehicle.send_setpoint(setpoint)
+                    if self._plan_sink is None:
+                        with pacer.stage("setpoint"):
+                            self._vehicle.send_setpoint(setpoint)
                     if observer is not None:
                         observer.tick(now_s, state, setpoint)
             if observer is not None and now_s >= next_timing_s:
@@ -271,6 +277,12 @@ class NavigationLoop:
         elif outcome == "landed":
             self._land()
         return result
+
+    def _hand_over(self, plan: PiecewisePolynomial) -> PiecewisePolynomial:
+        """Give a new plan to the plan sink, if the vehicle flies plans itself."""
+        if self._plan_sink is not None:
+            self._plan_sink(plan)
+        return plan
 
     def _event(self, now_s: float, kind: str, detail: str, level: str = "info") -> None:
         if self._observer is not None:

@@ -9,6 +9,7 @@ the worker and the test on two cores, the test allows a margin on those two.
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 import threading
@@ -22,12 +23,14 @@ from sim.sitl.bus import ControlClient
 from sim.sitl.launch import ROOT
 
 GOAL = [2.0, 1.0, 1.0]
-FLY = [sys.executable, "-m", "flight.fly", "--config", "configs/sitl.yaml"]
+FLY = [sys.executable, "-m", "flight.fly", "--config"]
 
 
-def start_flight(tmp_path: Path, *args: str) -> subprocess.Popen[str]:
+def start_flight(
+    tmp_path: Path, *args: str, config: str = "configs/sitl.yaml"
+) -> subprocess.Popen[str]:
     return subprocess.Popen(
-        [*FLY, "--goal", *map(str, GOAL), "--json", str(tmp_path / "out.json"), *args],
+        [*FLY, config, "--goal", *map(str, GOAL), "--json", str(tmp_path / "out.json"), *args],
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -123,3 +126,36 @@ def test_killing_the_perception_worker_in_flight_holds_then_lands(
     descent = -np.diff(heights) / np.diff(times)
     assert descent.max() < 1.0  # landed, not fell (free fall from 1 m reaches 4 m/s)
     assert "decision-" in output or "no decision" in output or record["replans"] >= 1
+
+
+def test_uploaded_plans_fly_to_the_goal_on_the_high_level_commander(
+    control: ControlClient, tmp_path: Path
+) -> None:
+    config = tmp_path / "upload.yaml"
+    text = (ROOT / "configs" / "sitl.yaml").read_text()
+    config.write_text(text.replace("trajectory: stream", "trajectory: upload"))
+    lines: list[str] = []
+    flight = start_flight(tmp_path, config=str(config))
+    watch_until(flight, "navigating", lines)
+    assert flight.wait(120) == 0, "".join(lines)
+    record = json.loads((tmp_path / "out.json").read_text())
+    assert record["success"] and record["setpoint_rate_hz"] is None  # nothing streamed
+    assert control.request("link-stats")["setpoints"] == 0
+    status = control.request("status")
+    assert not status["collided"] and status["position_m"][2] < 0.05
+    assert distance(status["position_m"][:2], GOAL[:2]) < 0.35
+
+
+def test_ctrl_c_lands_where_it_is(control: ControlClient, tmp_path: Path) -> None:
+    lines: list[str] = []
+    flight = start_flight(tmp_path)
+    watch_until(flight, "navigating", lines)
+    time.sleep(1.5)
+    flight.send_signal(signal.SIGINT)
+    at_interrupt = control.request("status")["position_m"]
+    assert flight.wait(60) == 1, "".join(lines)
+    assert json.loads((tmp_path / "out.json").read_text())["outcome"] == "landed"
+    status = control.request("status")
+    assert not status["motors_running"] and status["position_m"][2] < 0.05
+    assert distance(status["position_m"][:2], at_interrupt[:2]) < 1.6  # the segment's end
+    assert "Ctrl+C: landing" in "".join(lines)
