@@ -369,6 +369,12 @@ class CrazyflieVehicle:
         )
 
     @property
+    def supervisor_info(self) -> int:
+        """The latest ``supervisor.info`` bit field."""
+        with self._lock:
+            return self._latest.supervisor
+
+    @property
     def telemetry_age_s(self) -> float:
         """Time since the last health telemetry (inf before any)."""
         with self._lock:

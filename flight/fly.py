@@ -8,7 +8,8 @@ Kalman estimator and the controller, and every mocap pose is forwarded to it; it
 estimator is reset and converges. Then the checks before take-off run (a table; any
 failure refuses to arm; ``--dry-run`` stops there). It arms, takes off, flies the
 navigation loop (setpoints at 100 Hz while the network thinks on its worker) and lands
-once at the goal. Ctrl+C lands where it is; a second Ctrl+C stops the motors.
+once at the goal. Ctrl+C lands where it is; a second Ctrl+C stops the motors. ``--log``
+records the flight (the checks, mocap poses, telemetry, the loop) for ``tools.replay``.
 
 Exit code: 0 on success, 1 on a failed flight or a failed check, 2 on bad input.
 """
@@ -29,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from flight.camera import AiDeckCamera, NetworkCamera, NetworkView, VideoCaptureCamera
+from flight.camera_config import CameraConfig
 from flight.config import ConfigError
 from flight.crazyflie import CrazyflieError, CrazyflieVehicle
 from flight.hardware_profile import FlightProfile, load_flight_profile
@@ -40,6 +42,8 @@ from flight.perception_worker import PerceptionError, RemotePolicy, WorkerProces
 from flight.policies import DirectPolicy
 from flight.preflight import PreflightInputs, format_table, run_checks
 from flight.types import VehicleState
+from flightlog.provenance import flight_metadata, git_revision
+from flightlog.recorder import FlightRecorder
 from sim.profile import SimProfile, load_sim_profile
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "flight.yaml"
@@ -48,6 +52,7 @@ POLICIES = ("learned", "direct")
 FIRST_FRAME_TIMEOUT_S = 10.0
 FIRST_POSE_TIMEOUT_S = 5.0
 GIL_SWITCH_INTERVAL_S = 0.0005
+TELEMETRY_LOG_PERIOD_S = 0.1
 
 
 class StartError(RuntimeError):
@@ -67,6 +72,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--policy", default="learned", choices=POLICIES)
     parser.add_argument("--dry-run", action="store_true", help="connect and check, do not arm")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the outcome as JSON")
+    parser.add_argument("--log", type=Path, metavar="PATH", help="record the flight (MCAP)")
     return parser.parse_args(argv)
 
 
@@ -78,6 +84,8 @@ class HardwareFlight:
         self.clock = WallClock()
         self.stack = ExitStack()
         self.navigation_started_s = math.inf
+        self.recorder: FlightRecorder | None = None
+        self._next_telemetry_s = -math.inf
         try:
             self.policy: Policy = self._start_policy(policy_name, model)
             self.source = self._start_camera()
@@ -124,6 +132,30 @@ class HardwareFlight:
             time.sleep(0.02)
         return source
 
+    def record(self, path: Path, metadata: dict[str, str], camera: CameraConfig) -> FlightRecorder:
+        """Start the flight log: mocap poses as they arrive, telemetry at 10 Hz (through
+        :meth:`record_telemetry`), and the loop's ticks, decisions and events."""
+        now_s = self.clock.now_s()
+        recorder = FlightRecorder(path, {"git_revision": git_revision(), **metadata}, now_s)
+        self.stack.callback(recorder.close)
+        recorder.camera(now_s, camera)
+        self.mocap.add_listener(
+            lambda pose: recorder.pose("/mocap/pose", pose.stamp_s, pose.position_m, pose.quat_xyzw)
+        )
+        self.recorder = recorder
+        return recorder
+
+    def record_telemetry(self, now_s: float, state: VehicleState) -> Outcome | None:
+        """A loop check that records the telemetry every 0.1 s."""
+        if self.recorder is not None and now_s >= self._next_telemetry_s:
+            self._next_telemetry_s = now_s + TELEMETRY_LOG_PERIOD_S
+            vehicle = self.vehicle
+            battery_v = vehicle.telemetry().battery_v
+            self.recorder.telemetry(
+                now_s, battery_v, vehicle.supervisor_info, vehicle.link_quality * 100
+            )
+        return None
+
     def preflight(self, goal: tuple[float, float, float]) -> tuple[bool, str]:
         """Run the checks: (all passed, the table)."""
         frame = self.source.latest()
@@ -143,6 +175,9 @@ class HardwareFlight:
             goal_m=goal,
         )
         results = run_checks(self.profile, inputs)
+        if self.recorder is not None:
+            for result in results:
+                self.recorder.check(self.clock.now_s(), result.name, result.passed, result.detail)
         return all(result.passed for result in results), format_table(results)
 
     def fly(self, goal: tuple[float, float, float], training: SimProfile) -> FlightResult:
@@ -161,7 +196,8 @@ class HardwareFlight:
                 self.clock,
                 self.policy,
                 dataclasses.replace(training.navigation, after_arrival="land"),
-                checks=[interrupts.check],
+                checks=[interrupts.check, self.record_telemetry],
+                observer=self.recorder,
                 decider=decider,
                 plan_sink=self.vehicle.fly_plan if setup.trajectory == "upload" else None,
             )
@@ -252,6 +288,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 1
     with flight.stack:
+        if args.log:
+            metadata = flight_metadata(args.config, args.policy, model)
+            flight.record(args.log, metadata, training.camera)
         passed, table = flight.preflight(goal)
         print(table, flush=True)
         if not passed or args.dry_run:
@@ -273,6 +312,8 @@ def main(argv: list[str] | None = None) -> int:
             "seed": None,
             **link_figures(flight, flight.navigation_started_s),
         }
+        if flight.recorder is not None:
+            flight.recorder.outcome(flight.clock.now_s(), record)
     print(
         f"{'SUCCESS' if record['success'] else 'FAILURE'}: {result.outcome} in "
         f"{result.time_s:.2f} s, final distance {result.final_distance_m:.3f} m, "

@@ -26,15 +26,18 @@ def git_revision() -> str:
     return commit + ("-dirty" if status.strip() else "")
 
 
-def flight_metadata(config: Path, policy: str, model: Path | None, seed: int) -> dict[str, str]:
+def flight_metadata(
+    config: Path, policy: str, model: Path | None, seed: int | None = None
+) -> dict[str, str]:
     """The ``flight`` metadata of a flight: its profile (the file's text), the policy,
-    the model file and its hash (learned policy), the seed."""
+    the model file and its hash (learned policy), the seed (simulated flights)."""
     metadata = {
         "config_path": str(config),
         "config": Path(config).read_text(),
         "policy": policy,
-        "seed": str(seed),
     }
+    if seed is not None:
+        metadata["seed"] = str(seed)
     if policy == "learned":
         from perception.model import SHIPPED_MODEL, file_sha256
 

@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 from sitl_clients import distance
 
+from flightlog.reader import read_log
+from flightlog.summary import summarise
 from sim.sitl.bus import ControlClient
 from sim.sitl.launch import ROOT
 
@@ -65,11 +67,15 @@ def test_flies_the_shipped_model_to_the_goal_and_lands_below_it(
     control: ControlClient, tmp_path: Path
 ) -> None:
     lines: list[str] = []
-    flight = start_flight(tmp_path)
+    flight = start_flight(tmp_path, "--log", str(tmp_path / "flight.mcap"))
     watch_until(flight, "navigating", lines)
     assert flight.wait(120) == 0, "".join(lines)
     record = json.loads((tmp_path / "out.json").read_text())
     assert record["success"] and record["outcome"] == "reached" and record["policy"] == "learned"
+    log = read_log(tmp_path / "flight.mcap")
+    for topic in ("/mocap/pose", "/telemetry", "/preflight", "/outcome", "/camera/image"):
+        assert log.messages(topic), topic
+    assert summarise(log)["outcome"] == "reached"
     status = control.request("status")
     assert not status["collided"] and not status["motors_running"]
     assert status["position_m"][2] < 0.05 and distance(status["position_m"][:2], GOAL[:2]) < 0.35
