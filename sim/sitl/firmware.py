@@ -27,6 +27,7 @@ from flight.frames import quat_to_roll_pitch_yaw, quat_to_yaw, tilt_rad, yaw_to_
 from flight.types import FullStateSetpoint, VehicleState
 from planning.polynomial import N_COEFFS, Piece, PiecewisePolynomial
 from sim.backends import TUMBLE_TILT_RAD
+from sim.commander import CommanderMode
 from sim.physics import Physics
 from sim.sitl.battery import Battery
 from sim.sitl.estimator import ExternalPoseEstimator
@@ -180,7 +181,7 @@ class SimFirmware:
             self.tumbled,
             self.locked,
             self.crashed,
-            self.commander.mode.value == "high_level",
+            self.commander.mode is CommanderMode.HIGH_LEVEL,
             self.commander.plan_finished(now_s),
             False,
         )
@@ -317,7 +318,7 @@ class SimFirmware:
 
     def high_level_stop(self, now_s: float) -> None:
         """The high-level stop: motors off."""
-        if self.commander.mode.value == "high_level":
+        if self.commander.mode is CommanderMode.HIGH_LEVEL:
             self.commander.stop(now_s)
 
     def define_trajectory(self, trajectory_id: int, kind: int, offset: int, pieces: int) -> None:
