@@ -47,9 +47,13 @@ class _LatestFrame:
         self._lock = threading.Lock()
         self._frame: Frame | None = None
         self.frames = 0
+        self.repeats = 0
+        """How many frames in a row were identical to the one before (a frozen camera)."""
 
     def put(self, frame: Frame) -> None:
         with self._lock:
+            same = self._frame is not None and np.array_equal(self._frame.rgb, frame.rgb)
+            self.repeats = self.repeats + 1 if same else 0
             self._frame = frame
             self.frames += 1
 
@@ -88,6 +92,11 @@ class AiDeckCamera:
     def frames(self) -> int:
         """Frames decoded so far."""
         return self._slot.frames
+
+    @property
+    def repeats(self) -> int:
+        """Identical frames in a row just now (0 while the image changes)."""
+        return self._slot.repeats
 
     def _run(self) -> None:
         while not self._stop.is_set():
@@ -184,6 +193,11 @@ class VideoCaptureCamera:
     def frames(self) -> int:
         """Frames read so far."""
         return self._slot.frames
+
+    @property
+    def repeats(self) -> int:
+        """Identical frames in a row just now (0 while the image changes)."""
+        return self._slot.repeats
 
     def _run(self) -> None:
         assert self._capture is not None

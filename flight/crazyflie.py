@@ -3,9 +3,10 @@
 :meth:`CrazyflieVehicle.connect` opens the link with a timeout and retries (cflib's own
 ``open_link`` waits forever), sets the Kalman estimator and the configured controller,
 and starts the telemetry log blocks: the state estimate and attitude at 100 Hz, battery,
-supervisor flags and the Kalman position variances at 10 Hz. While connected a thread
+supervisor flags and the Kalman position variances at 10 Hz. From arming on, a thread
 pings the emergency-stop watchdog every 0.25 s, so that the vehicle stops within a
-second if this process dies or the link is lost. With ``vehicle.trajectory: upload``
+second if this process dies or the link is lost (checks before take-off never start it,
+so they leave the vehicle as they found it). With ``vehicle.trajectory: upload``
 the loop hands each plan to :meth:`CrazyflieVehicle.fly_plan`, which uploads it to the
 high-level commander, instead of streaming it. Mocap poses are forwarded with
 ``send_extpose`` by :meth:`forward_pose`, which the pose source calls from its own thread.
@@ -172,9 +173,6 @@ class CrazyflieVehicle:
             + [(f"kalman.varP{a}", "float") for a in "XYZ"],
             self._on_health,
         )
-        self._closing.clear()
-        self._keepalive = threading.Thread(target=self._keep_alive, daemon=True)
-        self._keepalive.start()
 
     def _add_block(
         self, name: str, period_ms: int, variables: list[tuple[str, str]], callback: Callable
@@ -266,11 +264,15 @@ class CrazyflieVehicle:
     # Vehicle.
 
     def arm(self) -> None:
-        """Arm and check the supervisor agrees.
+        """Start the emergency-stop keep-alive, arm, and check the supervisor agrees.
 
         Raises:
             CrazyflieError: still not armed after 1 s.
         """
+        self._closing.clear()
+        if self._keepalive is None:  # from now on the vehicle stops if this process dies
+            self._keepalive = threading.Thread(target=self._keep_alive, daemon=True)
+            self._keepalive.start()
         self.cf.supervisor.send_arming_request(True)
         deadline = time.monotonic() + 1.0
         while time.monotonic() < deadline:

@@ -17,19 +17,27 @@ Exit code: 0 on success, 1 on a failed flight or a failed check, 2 on bad input.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
 import signal
 import sys
 import time
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
 
-from flight.camera import AiDeckCamera, NetworkCamera, NetworkView, VideoCaptureCamera
+from flight.camera import (
+    AiDeckCamera,
+    CameraError,
+    NetworkCamera,
+    NetworkView,
+    VideoCaptureCamera,
+)
 from flight.camera_config import CameraConfig
 from flight.config import ConfigError
 from flight.crazyflie import CrazyflieError, CrazyflieVehicle
@@ -40,7 +48,7 @@ from flight.mocap import MocapError, MocapPoseSource
 from flight.pacing import WallClock
 from flight.perception_worker import PerceptionError, RemotePolicy, WorkerProcess
 from flight.policies import DirectPolicy
-from flight.preflight import PreflightInputs, format_table, run_checks
+from flight.preflight import CheckResult, PreflightInputs, format_table, run_checks
 from flight.types import VehicleState
 from flightlog.provenance import flight_metadata, git_revision
 from flightlog.recorder import FlightRecorder
@@ -56,7 +64,17 @@ TELEMETRY_LOG_PERIOD_S = 0.1
 
 
 class StartError(RuntimeError):
-    """A step before take-off failed; nothing was armed."""
+    """A step before take-off failed; nothing was armed.
+
+    Attributes:
+        check: the check the step belongs to (``perception``, ``camera``, ``mocap``,
+            ``link``, ``estimator``).
+    """
+
+    def __init__(self, check: str, detail: str) -> None:
+        super().__init__(f"{check}: {detail}")
+        self.check = check
+        self.detail = detail
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -87,17 +105,22 @@ class HardwareFlight:
         self.recorder: FlightRecorder | None = None
         self._next_telemetry_s = -math.inf
         try:
-            self.policy: Policy = self._start_policy(policy_name, model)
-            self.source = self._start_camera()
-            self.mocap = MocapPoseSource(profile.mocap, self.clock.now_s)
-            self.mocap.start()
-            self.stack.callback(self.mocap.stop)
-            self.mocap.wait_for_pose(FIRST_POSE_TIMEOUT_S)
-            self.vehicle = CrazyflieVehicle(profile.radio, profile.vehicle, self.clock.now_s)
-            self.stack.callback(self.vehicle.close)
-            self.vehicle.connect()
-            self.mocap.add_listener(self.vehicle.forward_pose)
-            self.vehicle.reset_estimator()
+            with _stage("perception"):
+                self.policy: Policy = self._start_policy(policy_name, model)
+            with _stage("camera"):
+                self.source = self._start_camera()
+            with _stage("mocap"):
+                self.mocap = MocapPoseSource(profile.mocap, self.clock.now_s)
+                self.mocap.start()
+                self.stack.callback(self.mocap.stop)
+                self.mocap.wait_for_pose(FIRST_POSE_TIMEOUT_S)
+            with _stage("link"):
+                self.vehicle = CrazyflieVehicle(profile.radio, profile.vehicle, self.clock.now_s)
+                self.stack.callback(self.vehicle.close)
+                self.vehicle.connect()
+                self.mocap.add_listener(self.vehicle.forward_pose)
+            with _stage("estimator"):
+                self.vehicle.reset_estimator()
         except BaseException:
             self.stack.close()
             raise
@@ -128,7 +151,7 @@ class HardwareFlight:
         while source.latest() is None:
             if time.monotonic() > deadline:
                 why = getattr(source, "error", None) or "no frame"
-                raise StartError(f"camera {camera.source}: {why} in {FIRST_FRAME_TIMEOUT_S} s")
+                raise StartError("camera", f"{camera.source}: {why} in {FIRST_FRAME_TIMEOUT_S} s")
             time.sleep(0.02)
         return source
 
@@ -156,8 +179,8 @@ class HardwareFlight:
             )
         return None
 
-    def preflight(self, goal: tuple[float, float, float]) -> tuple[bool, str]:
-        """Run the checks: (all passed, the table)."""
+    def preflight(self, goal: tuple[float, float, float] | None) -> list[CheckResult]:
+        """Run the checks (recorded in the flight log, if any)."""
         frame = self.source.latest()
         ping = self.policy.ping if isinstance(self.policy, RemotePolicy) else None
         inputs = PreflightInputs(
@@ -169,6 +192,7 @@ class HardwareFlight:
             mocap_age_s=self.mocap.age_s,
             frame=frame,
             frame_age_s=math.inf if frame is None else self.clock.now_s() - frame.stamp_s,
+            frame_repeats=self.source.repeats,
             perception=None
             if ping is None
             else lambda: f"answers, model {ping()['model_sha256'][:12]}",
@@ -178,7 +202,7 @@ class HardwareFlight:
         if self.recorder is not None:
             for result in results:
                 self.recorder.check(self.clock.now_s(), result.name, result.passed, result.detail)
-        return all(result.passed for result in results), format_table(results)
+        return results
 
     def fly(self, goal: tuple[float, float, float], training: SimProfile) -> FlightResult:
         """Arm, take off, navigate (landing at the goal, or on Ctrl+C)."""
@@ -210,6 +234,17 @@ class HardwareFlight:
                     return loop.fly_to(goal)
             finally:
                 sys.setswitchinterval(switch_interval_s)
+
+
+@contextlib.contextmanager
+def _stage(check: str) -> Iterator[None]:
+    """Report a failure of the enclosed start-up step as the failure of ``check``."""
+    try:
+        yield
+    except StartError:
+        raise
+    except (CrazyflieError, MocapError, PerceptionError, CameraError, OSError) as error:
+        raise StartError(check, str(error)) from None
 
 
 class _Interrupts:
@@ -284,15 +319,16 @@ def main(argv: list[str] | None = None) -> int:
     started_wall_s = time.monotonic()
     try:
         flight = HardwareFlight(profile, args.policy, model)
-    except (StartError, CrazyflieError, MocapError, PerceptionError) as error:
+    except StartError as error:
         print(f"error: {error}", file=sys.stderr)
         return 1
     with flight.stack:
         if args.log:
             metadata = flight_metadata(args.config, args.policy, model)
             flight.record(args.log, metadata, training.camera)
-        passed, table = flight.preflight(goal)
-        print(table, flush=True)
+        results = flight.preflight(goal)
+        passed = all(result.passed for result in results)
+        print(format_table(results), flush=True)
         if not passed or args.dry_run:
             print("preflight: " + ("all passed" if passed else "FAILED, not arming"))
             return 0 if passed else 1

@@ -12,6 +12,9 @@ from flight.hardware_profile import FlightProfile
 from flight.interfaces import Telemetry
 from flight.types import Frame, Pose, VehicleState
 
+FROZEN_REPEATS = 2
+"""This many identical frames in a row (3 frames) is a frozen camera."""
+
 
 @dataclass(frozen=True)
 class CheckResult:
@@ -34,9 +37,12 @@ class PreflightInputs:
     mocap_age_s: float
     frame: Frame | None
     frame_age_s: float
+    frame_repeats: int
+    """Identical frames in a row (a frozen camera sends the same image again)."""
     perception: Callable[[], str] | None
     """Pings the perception worker: what it said (raises if it does not answer)."""
-    goal_m: tuple[float, float, float]
+    goal_m: tuple[float, float, float] | None
+    """The goal, if there is one yet (``tools.preflight`` may check without)."""
 
 
 def run_checks(profile: FlightProfile, inputs: PreflightInputs) -> list[CheckResult]:
@@ -91,23 +97,27 @@ def run_checks(profile: FlightProfile, inputs: PreflightInputs) -> list[CheckRes
                 f"start {np.round(pose.position_m, 2).tolist()} in {fence.min_m}..{fence.max_m}",
             ),
         ]
-    results.append(
-        _check(
-            "goal in fence",
-            fence.contains(list(inputs.goal_m)),
-            f"goal {list(inputs.goal_m)} in {fence.min_m}..{fence.max_m}",
+    if inputs.goal_m is not None:
+        results.append(
+            _check(
+                "goal in fence",
+                fence.contains(list(inputs.goal_m)),
+                f"goal {list(inputs.goal_m)} in {fence.min_m}..{fence.max_m}",
+            )
         )
-    )
     camera = profile.camera
-    results.append(
-        _check(
-            "camera",
-            inputs.frame is not None and inputs.frame_age_s <= camera.max_frame_age_s,
-            "no frame"
-            if inputs.frame is None
-            else f"last frame {inputs.frame_age_s * 1000:.0f} ms ago "
-            f"(at most {camera.max_frame_age_s * 1000:.0f})",
+    if inputs.frame is None:
+        camera_detail = "no frame"
+    elif inputs.frame_repeats >= FROZEN_REPEATS:
+        camera_detail = f"frozen: the last {inputs.frame_repeats + 1} frames are identical"
+    else:
+        camera_detail = (
+            f"last frame {inputs.frame_age_s * 1000:.0f} ms ago "
+            f"(at most {camera.max_frame_age_s * 1000:.0f})"
         )
+    camera_ok = inputs.frame is not None and inputs.frame_age_s <= camera.max_frame_age_s
+    results.append(
+        _check("camera", camera_ok and inputs.frame_repeats < FROZEN_REPEATS, camera_detail)
     )
     if inputs.perception is not None:
         try:

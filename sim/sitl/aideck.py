@@ -189,8 +189,10 @@ class AiDeckStreamer:
             if topic == TRUTH:
                 self._truth = Truth.unpack(body)
             elif topic == FAULT:
-                fault = Fault.from_dict(json.loads(body))
-                if fault.target == "camera":
+                raw = json.loads(body)
+                if raw.get("clear"):
+                    self._faults.clear()
+                elif (fault := Fault.from_dict(raw)).target == "camera":
                     self._faults.add(fault)
             elif topic == CAMERA:
                 self._format = json.loads(body)["format"]

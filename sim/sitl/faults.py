@@ -63,7 +63,8 @@ class Fault:
         return float(self.values[key])  # type: ignore[arg-type]
 
     def to_dict(self) -> dict[str, object]:
-        """As a JSON object (for the bus between the stand-ins)."""
+        """As a JSON object (for the bus between the stand-ins; ``{"clear": true}`` there
+        drops every fault)."""
         return {"kind": self.kind, "at_s": self.at_s, "duration_s": self.duration_s, **self.values}
 
     @staticmethod
@@ -140,6 +141,10 @@ class FaultSchedule:
     def add(self, fault: Fault) -> None:
         """Schedule one more fault."""
         self._faults = [*self._faults, fault]
+
+    def clear(self) -> None:
+        """Drop every fault."""
+        self._faults = []
 
     def active(self, kind: str, now_s: float) -> Fault | None:
         """The latest-scheduled fault of ``kind`` that is on at ``now_s``, if any."""

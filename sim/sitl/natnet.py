@@ -170,8 +170,10 @@ class NatNetServer:
                 while self._history[0].time_s < truth.time_s - HISTORY_S:
                     self._history.popleft()
             elif topic == FAULT:
-                fault = Fault.from_dict(json.loads(body))
-                if fault.target == "mocap":
+                raw = json.loads(body)
+                if raw.get("clear"):
+                    self._faults.clear()
+                elif (fault := Fault.from_dict(raw)).target == "mocap":
                     self._faults.add(fault)
 
     def _answer_command(self) -> None:

@@ -180,6 +180,8 @@ class SitlWorld:
                 self.firmware.reboot()
                 self.collided = False
                 self.radio.clear_stats()
+            self.faults.clear()
+            self._outbox.put((FAULT, json.dumps({"clear": True}).encode()))
             return {"reset": True}
         if command == "link-stats":
             return self.radio.link_stats()

@@ -105,6 +105,7 @@ def inputs(**changes: object) -> PreflightInputs:
         "mocap_age_s": 0.01,
         "frame": Frame(0.0, np.zeros((4, 4, 3), np.uint8)),
         "frame_age_s": 0.05,
+        "frame_repeats": 0,
         "perception": lambda: "answers",
         "goal_m": (2.0, 1.0, 1.0),
     }
@@ -121,6 +122,7 @@ def inputs(**changes: object) -> PreflightInputs:
         ({"mocap_rate_hz": 40.0}, "mocap rate"),
         ({"mocap_pose": None}, "mocap pose"),
         ({"frame_age_s": 2.0}, "camera"),
+        ({"frame_repeats": 3}, "camera"),
         ({"telemetry": Telemetry(4.1, False, False, False, True, 1.0)}, "supervisor"),
     ],
 )
