@@ -224,6 +224,7 @@ class HardwareFlight:
                 observer=self.recorder,
                 decider=decider,
                 plan_sink=self.vehicle.fly_plan if setup.trajectory == "upload" else None,
+                fence=self.profile.geofence,
             )
             switch_interval_s = sys.getswitchinterval()
             sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)  # the loop thread waits less

@@ -19,6 +19,7 @@ from urllib.parse import urlparse
 
 from flight.camera_config import CameraConfig
 from flight.config import load_config
+from flight.geofence import Geofence
 
 SITL_PROFILE = Path(__file__).resolve().parent.parent / "configs" / "sitl.yaml"
 
@@ -172,24 +173,6 @@ class PerceptionWorkerConfig:
             raise ValueError(f"endpoint must be spawn or tcp://HOST:PORT, got {self.endpoint!r}")
         if self.timeout_s <= 0:
             raise ValueError(f"timeout_s must be positive, got {self.timeout_s}")
-
-
-@dataclass(frozen=True)
-class Geofence:
-    """An axis-aligned box the vehicle must stay in (world frame, m)."""
-
-    min_m: tuple[float, float, float]
-    max_m: tuple[float, float, float]
-
-    def __post_init__(self) -> None:
-        if not all(lo < hi for lo, hi in zip(self.min_m, self.max_m, strict=True)):
-            raise ValueError(
-                f"min_m must lie below max_m on every axis, got {self.min_m}, {self.max_m}"
-            )
-
-    def contains(self, point_m: tuple[float, ...] | list[float]) -> bool:
-        """Whether ``point_m`` lies inside."""
-        return all(lo <= v <= hi for lo, v, hi in zip(self.min_m, point_m, self.max_m, strict=True))
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ they differ only in the Vehicle, Camera, Clock and Policy handed to it.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
@@ -15,6 +16,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 from flight.frames import heading_to_world, quat_to_yaw, world_to_heading
+from flight.geofence import PATH_SAMPLES, Geofence
 from flight.interfaces import Camera, Clock, Policy, Vehicle
 from flight.pacing import Pacer, TimingReport
 from flight.types import FlatState, FullStateSetpoint, Observation, VehicleState, Waypoint
@@ -177,15 +179,20 @@ class NavigationLoop:
         observer: FlightObserver | None = None,
         decider: Executor | None = None,
         plan_sink: Callable[[PiecewisePolynomial], None] | None = None,
+        fence: Geofence | None = None,
     ) -> None:
         """``decider`` runs the slow half of each decision (observe, ask the policy) off
         the loop, so that setpoints keep flowing while the policy thinks (real-time
         flights). Without it each decision is taken within its tick (simulated time).
         With ``plan_sink`` each new plan goes to it from the time it is handed over (the
-        Crazyflie's high-level commander flies it) and no setpoints are streamed."""
+        Crazyflie's high-level commander flies it) and no setpoints are streamed. With a
+        ``fence`` every waypoint is moved inside it (by its margin) and a segment that
+        would leave it anywhere is refused before any of its setpoints is sent: the
+        vehicle brakes and holds, as after a failed decision."""
         self._observer = observer
         self._decider = decider
         self._plan_sink = plan_sink
+        self._fence = fence
         self._vehicle = vehicle
         self._camera = camera
         self._clock = clock
@@ -314,7 +321,20 @@ class NavigationLoop:
         except Exception as error:
             self._event(now_s, "decision-failed", f"{type(error).__name__}: {error}", "warning")
             return None
-        return observation, self._decision(proposal, start, goal)
+        fence = self._fence
+        if fence is not None:
+            inside = fence.clip(proposal.target_world[:3])
+            if not np.allclose(inside, proposal.target_world[:3]):
+                detail = f"waypoint {np.round(proposal.target_world[:3], 2).tolist()} moved inside"
+                self._event(now_s, "geofence", detail, "warning")
+                proposal = dataclasses.replace(
+                    proposal, target_world=np.append(inside, proposal.target_world[3])
+                )
+        decision = self._decision(proposal, start, goal)
+        if fence is not None and not fence.contains_path(decision.plan.sample_path(PATH_SAMPLES)):
+            self._event(now_s, "geofence", "the segment would leave the fence: refused", "warning")
+            return None
+        return observation, decision
 
     def _episode_outcome(
         self, now_s: float, start_s: float, state: VehicleState, goal: np.ndarray

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flight.geofence import Geofence
 from flight.loop import NavigationLoop
 from flight.policies import DirectPolicy
 from sim.episode import run_episode
@@ -102,6 +103,47 @@ def test_landing_after_arrival_sets_the_vehicle_down() -> None:
         telemetry = world.vehicle.telemetry()
     assert state.position_m[2] < 0.05 and np.linalg.norm(state.position_m[:2] - (1.5, 0.5)) < 0.3
     assert not telemetry.flying and not telemetry.locked
+
+
+class Events:
+    """Collects the loop's events (a minimal flight observer)."""
+
+    def __init__(self) -> None:
+        self.kinds: list[str] = []
+
+    def tick(self, *_: object) -> None: ...
+
+    def decision(self, *_: object) -> None: ...
+
+    def timing(self, *_: object) -> None: ...
+
+    def event(self, now_s: float, kind: str, detail: str, level: str = "info") -> None:
+        self.kinds.append(kind)
+
+
+def test_the_geofence_keeps_every_segment_inside() -> None:
+    profile = load_sim_profile()
+    navigation = dataclasses.replace(profile.navigation, timeout_s=8.0)
+    fence = Geofence((-1.0, -1.0, 0.0), (1.2, 1.5, 2.0), margin_m=0.2)
+    events = Events()
+    with SimWorld(profile, load_scene("empty"), (0, 0, 1)) as world:
+        loop = NavigationLoop(
+            world.vehicle,
+            world.camera,
+            world.clock,
+            DirectPolicy(),
+            navigation,
+            [world.check],
+            observer=events,
+            fence=fence,
+        )
+        result = loop.fly_to((2.0, 1.0, 1.0))  # beyond the fence: it can only get close
+    assert result.outcome == "timeout"
+    assert fence.contains_path(result.track[:, 1:])
+    assert result.track[:, 1].max() > 0.8  # it went as far as the fence lets it
+    assert "geofence" in events.kinds
+    for decision in result.decisions:
+        assert fence.contains_path(decision.plan.sample_path(64))
 
 
 def test_the_same_flight_twice_is_identical() -> None:
