@@ -39,9 +39,9 @@ from flight.camera_config import CameraConfig
 from flight.types import Pose
 from sim.camera import SimCamera
 from sim.scene import Scene, build_scene
-from sim.sitl.bus import CAMERA, FAULT, TRUTH, Truth, subscriber
+from sim.sitl.bus import CAMERA, TRUTH, Truth, drain, subscriber
 from sim.sitl.crtp import compress_quaternion
-from sim.sitl.faults import Fault, FaultSchedule
+from sim.sitl.faults import FaultSchedule
 
 IMAGE_MAGIC = 0xBC
 HEADER_FORMAT = "<BHHBBIIhhhI"
@@ -181,19 +181,9 @@ class AiDeckStreamer:
     def _read_bus(self, wait_s: float) -> None:
         if not self._bus.poll(int(wait_s * 1000)):
             return
-        while True:
-            try:
-                topic, body = self._bus.recv_multipart(zmq.NOBLOCK)
-            except zmq.Again:
-                return
+        for topic, body in drain(self._bus, "camera", self._faults):
             if topic == TRUTH:
                 self._truth = Truth.unpack(body)
-            elif topic == FAULT:
-                raw = json.loads(body)
-                if raw.get("clear"):
-                    self._faults.clear()
-                elif (fault := Fault.from_dict(raw)).target == "camera":
-                    self._faults.add(fault)
             elif topic == CAMERA:
                 self._format = json.loads(body)["format"]
 

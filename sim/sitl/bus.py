@@ -13,11 +13,14 @@ from __future__ import annotations
 
 import json
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import zmq
+
+from sim.sitl.faults import Fault, FaultSchedule
 
 TRUTH, FAULT, CAMERA = b"truth", b"fault", b"camera"
 _TRUTH_FORMAT = "<13d"
@@ -58,6 +61,27 @@ class Truth:
             bool(values[11]),
             bool(values[12]),
         )
+
+
+def drain(
+    socket: zmq.Socket[Any], target: str, faults: FaultSchedule
+) -> Iterator[tuple[bytes, bytes]]:
+    """Every message waiting on a bus subscriber, without blocking. Faults for ``target``
+    (``mocap``, ``camera``) go into ``faults`` (``{"clear": true}`` empties it); the other
+    messages are yielded as (topic, body)."""
+    while True:
+        try:
+            topic, body = socket.recv_multipart(zmq.NOBLOCK)
+        except zmq.Again:
+            return
+        if topic != FAULT:
+            yield topic, body
+            continue
+        raw = json.loads(body)
+        if raw.get("clear"):
+            faults.clear()
+        elif (fault := Fault.from_dict(raw)).target == target:
+            faults.add(fault)
 
 
 def subscriber(context: zmq.Context[Any], endpoint: str) -> zmq.Socket[Any]:

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import collections
 import contextlib
-import json
 import socket
 import struct
 import time
@@ -28,8 +27,8 @@ import numpy as np
 import zmq
 
 from flight.frames import quat_multiply
-from sim.sitl.bus import FAULT, TRUTH, Truth, subscriber
-from sim.sitl.faults import Fault, FaultSchedule
+from sim.sitl.bus import TRUTH, Truth, drain, subscriber
+from sim.sitl.faults import FaultSchedule
 
 NAT_CONNECT, NAT_SERVERINFO, NAT_REQUEST_MODELDEF, NAT_MODELDEF, NAT_FRAMEOFDATA = 0, 1, 4, 5, 7
 NATNET_VERSION = (3, 0, 0, 0)
@@ -159,22 +158,12 @@ class NatNetServer:
                 self._frames.close()
 
     def _read_bus(self) -> None:
-        while True:
-            try:
-                topic, body = self._bus.recv_multipart(zmq.NOBLOCK)
-            except zmq.Again:
-                return
+        for topic, body in drain(self._bus, "mocap", self._faults):
             if topic == TRUTH:
                 truth = Truth.unpack(body)
                 self._history.append(truth)
                 while self._history[0].time_s < truth.time_s - HISTORY_S:
                     self._history.popleft()
-            elif topic == FAULT:
-                raw = json.loads(body)
-                if raw.get("clear"):
-                    self._faults.clear()
-                elif (fault := Fault.from_dict(raw)).target == "mocap":
-                    self._faults.add(fault)
 
     def _answer_command(self) -> None:
         message, sender = self._command.recvfrom(1024)
