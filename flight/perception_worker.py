@@ -17,7 +17,6 @@ import argparse
 import json
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,7 @@ from typing import Any
 import numpy as np
 import zmq
 
+from flight.child_process import first_line
 from flight.types import Observation, Waypoint
 
 READY = "perception worker ready:"
@@ -154,16 +154,11 @@ class WorkerProcess:
         self.endpoint = self._wait_ready()
 
     def _wait_ready(self) -> str:
-        lines: list[str] = []
-        stdout = self.process.stdout
-        assert stdout is not None
-        reader = threading.Thread(target=lambda: lines.append(stdout.readline()), daemon=True)
-        reader.start()
-        reader.join(START_TIMEOUT_S)
-        if not lines or not lines[0].startswith(READY):
+        line = first_line(self.process, START_TIMEOUT_S)
+        if not line.startswith(READY):
             self.stop()
             raise PerceptionError("the perception worker did not start (see its messages above)")
-        return lines[0].split()[3]
+        return line.split()[3]
 
     def stop(self) -> None:
         """Stop the worker."""

@@ -6,8 +6,9 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 from pathlib import Path
+
+from flight.child_process import first_line
 
 ROOT = Path(__file__).resolve().parents[2]
 READY_TIMEOUT_S = 90.0
@@ -34,17 +35,11 @@ class SitlProcess:
         self.ready_line = self._wait_ready()
 
     def _wait_ready(self) -> str:
-        lines: list[str] = []
-        stdout = self.process.stdout
-        assert stdout is not None
-        reader = threading.Thread(target=lambda: lines.append(stdout.readline()))
-        reader.daemon = True
-        reader.start()
-        reader.join(READY_TIMEOUT_S)
-        if not lines or "sim.sitl ready" not in lines[0]:
+        line = first_line(self.process, READY_TIMEOUT_S)
+        if "sim.sitl ready" not in line:
             self.process.kill()
             raise RuntimeError(f"sim.sitl did not start: {self.log.read_text()[-2000:]}")
-        return lines[0]
+        return line
 
     def stop(self, timeout_s: float = 20.0) -> int:
         """Ctrl+C, as a user would; the exit code."""
