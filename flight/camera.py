@@ -20,6 +20,7 @@ import socket
 import struct
 import threading
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 
 import cv2
@@ -40,44 +41,30 @@ class CameraError(RuntimeError):
     """The camera sent nothing usable; the message says what."""
 
 
-class _LatestFrame:
-    """A thread-safe slot for the newest frame and the count of frames seen."""
+class _FrameReader(ABC):
+    """A camera read on a thread of its own (:meth:`_run`, in a subclass), keeping the
+    newest frame, the count of frames and how many in a row were identical."""
 
-    def __init__(self) -> None:
+    def __init__(self, now_s: Callable[[], float]) -> None:
+        self._now_s = now_s
         self._lock = threading.Lock()
         self._frame: Frame | None = None
-        self.frames = 0
-        self.repeats = 0
-        """How many frames in a row were identical to the one before (a frozen camera)."""
-
-    def put(self, frame: Frame) -> None:
-        with self._lock:
-            same = self._frame is not None and np.array_equal(self._frame.rgb, frame.rgb)
-            self.repeats = self.repeats + 1 if same else 0
-            self._frame = frame
-            self.frames += 1
-
-    def get(self) -> Frame | None:
-        with self._lock:
-            return self._frame
-
-
-class AiDeckCamera:
-    """The AI-deck's CPX image stream, read on a thread of its own."""
-
-    def __init__(self, config: CameraStreamConfig, now_s: Callable[[], float]) -> None:
-        self._address = config.tcp_address
-        self._now_s = now_s
-        self._slot = _LatestFrame()
+        self._frames = 0
+        self._repeats = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
-        self.connects = 0
-        self.error: str | None = None
-        """Why the last connection ended, if it did."""
 
-    def start(self) -> None:
-        """Start reading (and reconnecting)."""
-        self._thread.start()
+    @abstractmethod
+    def _run(self) -> None:
+        """Read frames (each through :meth:`_put`) until :attr:`_stop` is set."""
+
+    def _put(self, rgb: np.ndarray) -> None:
+        frame = Frame(self._now_s(), rgb)
+        with self._lock:
+            same = self._frame is not None and np.array_equal(self._frame.rgb, rgb)
+            self._repeats = self._repeats + 1 if same else 0
+            self._frame = frame
+            self._frames += 1
 
     def stop(self) -> None:
         """Stop reading."""
@@ -86,17 +73,35 @@ class AiDeckCamera:
 
     def latest(self) -> Frame | None:
         """The newest complete frame, or None before the first."""
-        return self._slot.get()
+        with self._lock:
+            return self._frame
 
     @property
     def frames(self) -> int:
-        """Frames decoded so far."""
-        return self._slot.frames
+        """Frames read so far."""
+        with self._lock:
+            return self._frames
 
     @property
     def repeats(self) -> int:
-        """Identical frames in a row just now (0 while the image changes)."""
-        return self._slot.repeats
+        """Identical frames in a row just now (0 while the image changes): a frozen camera."""
+        with self._lock:
+            return self._repeats
+
+
+class AiDeckCamera(_FrameReader):
+    """The AI-deck's CPX image stream, read on a thread of its own."""
+
+    def __init__(self, config: CameraStreamConfig, now_s: Callable[[], float]) -> None:
+        super().__init__(now_s)
+        self._address = config.tcp_address
+        self.connects = 0
+        self.error: str | None = None
+        """Why the last connection ended, if it did."""
+
+    def start(self) -> None:
+        """Start reading (and reconnecting)."""
+        self._thread.start()
 
     def _run(self) -> None:
         while not self._stop.is_set():
@@ -118,9 +123,7 @@ class AiDeckCamera:
             data = bytearray()
             while len(data) < size:
                 data += _read_app_packet(reader)
-            self._slot.put(
-                Frame(self._now_s(), decode_image(bytes(data), width, height, depth, fmt))
-            )
+            self._put(decode_image(bytes(data), width, height, depth, fmt))
 
 
 def _read_app_packet(reader: object) -> bytes:
@@ -155,15 +158,12 @@ def decode_image(data: bytes, width: int, height: int, depth: int, fmt: int) -> 
     raise CameraError(f"unknown image format {fmt} (depth {depth}, {len(data)} bytes)")
 
 
-class VideoCaptureCamera:
+class VideoCaptureCamera(_FrameReader):
     """A ``cv2.VideoCapture`` source read on a thread of its own."""
 
     def __init__(self, source: str, now_s: Callable[[], float]) -> None:
+        super().__init__(now_s)
         self._source: int | str = int(source) if source.isdigit() else source
-        self._now_s = now_s
-        self._slot = _LatestFrame()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
         self._capture: cv2.VideoCapture | None = None
 
     def start(self) -> None:
@@ -180,24 +180,9 @@ class VideoCaptureCamera:
 
     def stop(self) -> None:
         """Stop reading and release the source."""
-        self._stop.set()
-        self._thread.join(2.0)
+        super().stop()
         if self._capture is not None:
             self._capture.release()
-
-    def latest(self) -> Frame | None:
-        """The newest frame, or None before the first."""
-        return self._slot.get()
-
-    @property
-    def frames(self) -> int:
-        """Frames read so far."""
-        return self._slot.frames
-
-    @property
-    def repeats(self) -> int:
-        """Identical frames in a row just now (0 while the image changes)."""
-        return self._slot.repeats
 
     def _run(self) -> None:
         assert self._capture is not None
@@ -206,7 +191,7 @@ class VideoCaptureCamera:
             if not ok:
                 time.sleep(0.01)
                 continue
-            self._slot.put(Frame(self._now_s(), cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)))
+            self._put(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
 
 
 class NetworkView:
