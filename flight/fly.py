@@ -300,13 +300,9 @@ def main(argv: list[str] | None = None) -> int:
         print("error: --goal must be three finite numbers", file=sys.stderr)
         return 2
     try:
-        profile = load_flight_profile(args.config)
-        if args.uri:
-            profile = dataclasses.replace(
-                profile, radio=dataclasses.replace(profile.radio, uri=args.uri)
-            )
+        profile = load_flight_profile(args.config).with_uri(args.uri)
         training = load_sim_profile(REPO_ROOT / profile.training_profile)
-        model = args.model or (Path(profile.perception.model) if profile.perception.model else None)
+        model = profile.model_path(args.model)
         if model is not None and not model.is_file():
             raise ConfigError(f"--model {model}: no such file")
         if not profile.geofence.contains(list(goal)):

@@ -12,6 +12,7 @@ on loopback, which reads them too, so the two sides always agree.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -51,10 +52,7 @@ class RadioConfig:
         Raises:
             ValueError: not a ``udp://HOST:PORT`` URI.
         """
-        parsed = urlparse(self.uri)
-        if parsed.scheme != "udp" or parsed.hostname is None or parsed.port is None:
-            raise ValueError(f"radio.uri must be udp://HOST:PORT here, got {self.uri!r}")
-        return parsed.hostname, parsed.port
+        return _host_port(self.uri, "udp", "radio.uri")
 
 
 @dataclass(frozen=True)
@@ -118,10 +116,7 @@ class CameraStreamConfig(CameraConfig):
         Raises:
             ValueError: not a ``tcp://HOST:PORT`` source.
         """
-        parsed = urlparse(self.source)
-        if parsed.scheme != "tcp" or parsed.hostname is None or parsed.port is None:
-            raise ValueError(f"camera.source must be tcp://HOST:PORT here, got {self.source!r}")
-        return parsed.hostname, parsed.port
+        return _host_port(self.source, "tcp", "camera.source")
 
 
 @dataclass(frozen=True)
@@ -205,6 +200,26 @@ class FlightProfile:
     preflight: PreflightLimits = field(default_factory=PreflightLimits)
     training_profile: str = "configs/sim.yaml"
     """The simulation profile the network was trained with: navigation and its view."""
+
+    def with_uri(self, uri: str | None) -> FlightProfile:
+        """The profile with another radio URI (``--uri``), or itself for None."""
+        if uri is None:
+            return self
+        return dataclasses.replace(self, radio=dataclasses.replace(self.radio, uri=uri))
+
+    def model_path(self, override: Path | None) -> Path | None:
+        """The model file: ``override`` (``--model``), ``perception.model`` or None (the
+        shipped one)."""
+        if override is not None:
+            return override
+        return None if self.perception.model is None else Path(self.perception.model)
+
+
+def _host_port(uri: str, scheme: str, key: str) -> tuple[str, int]:
+    parsed = urlparse(uri)
+    if parsed.scheme != scheme or parsed.hostname is None or parsed.port is None:
+        raise ValueError(f"{key} must be {scheme}://HOST:PORT here, got {uri!r}")
+    return parsed.hostname, parsed.port
 
 
 def load_flight_profile(path: str | Path = SITL_PROFILE) -> FlightProfile:

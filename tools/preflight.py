@@ -51,13 +51,9 @@ def run(args: argparse.Namespace) -> list[CheckResult]:
     except ConfigError as error:
         return [CheckResult("config", False, str(error))]
     results = [CheckResult("config", True, str(args.config))]
-    if args.uri:
-        import dataclasses
-
-        radio = dataclasses.replace(profile.radio, uri=args.uri)
-        profile = dataclasses.replace(profile, radio=radio)
+    profile = profile.with_uri(args.uri)
     policy = args.policy
-    model = args.model or (Path(profile.perception.model) if profile.perception.model else None)
+    model = profile.model_path(args.model)
     if policy == "learned":
         results.append(model_check(model))
         if not results[-1].passed:
