@@ -43,13 +43,12 @@ class CameraError(RuntimeError):
 
 class _FrameReader(ABC):
     """A camera read on a thread of its own (:meth:`_run`, in a subclass), keeping the
-    newest frame, the count of frames and how many in a row were identical."""
+    newest frame and how many in a row were identical."""
 
     def __init__(self, now_s: Callable[[], float]) -> None:
         self._now_s = now_s
         self._lock = threading.Lock()
         self._frame: Frame | None = None
-        self._frames = 0
         self._repeats = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -64,7 +63,6 @@ class _FrameReader(ABC):
             same = self._frame is not None and np.array_equal(self._frame.rgb, rgb)
             self._repeats = self._repeats + 1 if same else 0
             self._frame = frame
-            self._frames += 1
 
     def stop(self) -> None:
         """Stop reading."""
@@ -75,12 +73,6 @@ class _FrameReader(ABC):
         """The newest complete frame, or None before the first."""
         with self._lock:
             return self._frame
-
-    @property
-    def frames(self) -> int:
-        """Frames read so far."""
-        with self._lock:
-            return self._frames
 
     @property
     def repeats(self) -> int:
@@ -95,7 +87,6 @@ class AiDeckCamera(_FrameReader):
     def __init__(self, config: CameraStreamConfig, now_s: Callable[[], float]) -> None:
         super().__init__(now_s)
         self._address = config.tcp_address
-        self.connects = 0
         self.error: str | None = None
         """Why the last connection ended, if it did."""
 
@@ -107,7 +98,6 @@ class AiDeckCamera(_FrameReader):
         while not self._stop.is_set():
             try:
                 with socket.create_connection(self._address, timeout=2.0) as stream:
-                    self.connects += 1
                     self._read(stream)
             except (OSError, CameraError) as error:
                 self.error = f"{type(error).__name__}: {error}"

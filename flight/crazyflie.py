@@ -81,7 +81,6 @@ class CrazyflieVehicle:
         self._closing = threading.Event()
         self._keepalive: threading.Thread | None = None
         self.link_quality = 1.0
-        self.latency_ms: float | None = None
         self.setpoint_stamps_s: list[float] = []
         """Host times of every setpoint sent (the setpoint rate and gaps)."""
         self.extpose_delays_ms: list[float] = []
@@ -152,7 +151,6 @@ class CrazyflieVehicle:
         cf.param.set_value("stabilizer.estimator", ESTIMATOR_KALMAN)
         cf.param.set_value("stabilizer.controller", CONTROLLERS[self._setup.controller])
         cf.link_statistics.link_quality_updated.add_callback(self._on_link_quality)
-        cf.link_statistics.latency.latency_updated.add_callback(self._on_latency)
         self._add_block(
             "state",
             STATE_PERIOD_MS,
@@ -214,9 +212,6 @@ class CrazyflieVehicle:
 
     def _on_link_quality(self, quality: float) -> None:
         self.link_quality = quality / 100.0
-
-    def _on_latency(self, latency_ms: float) -> None:
-        self.latency_ms = latency_ms
 
     # Estimator.
 

@@ -148,7 +148,6 @@ class AiDeckStreamer:
         self._bus = subscriber(zmq.Context.instance(), bus)
         self._frozen: tuple[bytes, int, int] | None = None
         self._rng = np.random.default_rng(settings.seed)
-        self.frames_sent = 0
 
     def _pose(self) -> Pose:
         truth = self._truth
@@ -225,4 +224,3 @@ class AiDeckStreamer:
             except OSError:
                 client.close()
                 self._clients.remove(client)
-        self.frames_sent += 1
