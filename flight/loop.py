@@ -15,8 +15,10 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from flight.events import EventLog, FlightEvent
+from flight.failsafe import FailsafeConfig, FlightMonitor, HealthProbes
 from flight.frames import heading_to_world, quat_to_yaw, world_to_heading
-from flight.geofence import PATH_SAMPLES, Geofence
+from flight.geofence import PATH_SAMPLES, Geofence, GeofenceError
 from flight.interfaces import Camera, Clock, Policy, Vehicle
 from flight.pacing import Pacer, TimingReport
 from flight.types import FlatState, FullStateSetpoint, Observation, VehicleState, Waypoint
@@ -25,11 +27,13 @@ from planning.minsnap import EndCondition, MotionLimits, plan_segment, segment_d
 from planning.polynomial import PiecewisePolynomial
 from planning.view_cone import ViewCone, clip_waypoint
 
-Outcome = Literal["reached", "collided", "timeout", "landed"]
-"""``landed``: a failsafe (decisions lost, or a check asked for it) landed the vehicle."""
+Outcome = Literal["reached", "collided", "timeout", "landed", "holding"]
+"""``landed``: a failsafe (or a check, such as Ctrl+C) landed the vehicle; ``holding``: a
+failsafe held it hovering when the time ran out."""
 
 TIMING_WINDOW_S = 1.0  # the observer gets the loop's timing this often (flight clock)
 LANDING_SETTLE_S = 0.5  # wait after a landing's planned end before stopping the motors
+FAILSAFE_DEFAULTS = FailsafeConfig()
 
 # A check run every tick; it returns an outcome that ends the flight, or None.
 EpisodeCheck = Callable[[float, VehicleState], Outcome | None]
@@ -53,10 +57,6 @@ class NavigationConfig:
             go_to: every plan is a safe stop if no new decision comes) or ``free``
             (natural end conditions; faster, but it overshoots when the waypoint lies
             behind the current motion).
-        decision_timeout_s: a decision taken on a worker (real-time flights) that has
-            not come back after this long is given up; the vehicle brakes and holds, as
-            after a decision that failed.
-        land_without_decisions_s: with no decision for this long, the loop lands.
     """
 
     limits: MotionLimits
@@ -69,8 +69,6 @@ class NavigationConfig:
     hover_after_s: float = 1.0
     land_duration_s: float = 3.0
     segment_end: Literal["rest", "free"] = "rest"
-    decision_timeout_s: float = 1.0
-    land_without_decisions_s: float = 3.0
 
     @property
     def end_condition(self) -> EndCondition:
@@ -142,13 +140,15 @@ class FlightResult:
     """How a flight ended.
 
     Attributes:
-        outcome: ``reached``, ``collided`` or ``timeout``.
+        outcome: ``reached``, ``collided``, ``timeout``, ``landed`` or ``holding``.
         time_s: flight-clock time from the start of navigation to the outcome.
         final_distance_m: distance to the goal when the outcome was decided.
         path_length_m: distance flown (state estimate) until the outcome.
         decisions: every replanning step.
         timing: timing of the setpoint loop.
-        track: (N, 4) array of ``[t_s, x_m, y_m, z_m]`` per setpoint tick.
+        track: (N, 4) array of ``[t_s, x_m, y_m, z_m]`` per setpoint tick, landing included.
+        events: every event of the flight (phases, geofence, faults, failsafe actions).
+        inside_fence: whether the whole track stayed inside the fence (None without one).
     """
 
     outcome: Outcome
@@ -158,6 +158,8 @@ class FlightResult:
     decisions: list[Decision]
     timing: TimingReport
     track: np.ndarray = field(repr=False)
+    events: list[FlightEvent] = field(default_factory=list)
+    inside_fence: bool | None = None
 
     @property
     def replans(self) -> int:
@@ -180,6 +182,9 @@ class NavigationLoop:
         decider: Executor | None = None,
         plan_sink: Callable[[PiecewisePolynomial], None] | None = None,
         fence: Geofence | None = None,
+        failsafe: FailsafeConfig = FAILSAFE_DEFAULTS,
+        probes: HealthProbes | None = None,
+        events: EventLog | None = None,
     ) -> None:
         """``decider`` runs the slow half of each decision (observe, ask the policy) off
         the loop, so that setpoints keep flowing while the policy thinks (real-time
@@ -188,7 +193,14 @@ class NavigationLoop:
         Crazyflie's high-level commander flies it) and no setpoints are streamed. With a
         ``fence`` every waypoint is moved inside it (by its margin) and a segment that
         would leave it anywhere is refused before any of its setpoints is sent: the
-        vehicle brakes and holds, as after a failed decision."""
+        vehicle brakes and holds, as after a failed decision. The in-flight monitor takes
+        the ``failsafe`` actions on what ``probes`` report (without them it watches only
+        the fence and the policy). Events go to ``events`` (default: a log of their own,
+        passed on to the observer)."""
+        self._failsafe = failsafe
+        self._probes = probes
+        self._events = events
+        self._active_events = events or EventLog(0.0, observer)
         self._observer = observer
         self._decider = decider
         self._plan_sink = plan_sink
@@ -201,61 +213,83 @@ class NavigationLoop:
         self._checks = tuple(checks)
 
     def fly_to(self, goal_m: Sequence[float]) -> FlightResult:
-        """Fly from the current hover to ``goal_m`` (world frame) and return the outcome."""
+        """Fly from the current hover to ``goal_m`` (world frame) and return the outcome.
+
+        Raises:
+            GeofenceError: the start or the goal lies outside the fence; nothing was sent.
+        """
         goal = np.asarray(goal_m, dtype=float)
         config = self._config
         pacer = Pacer(self._clock, config.setpoint_rate_hz)
         state = self._vehicle.state()
-        plan_start_s = self._clock.now_s()
+        start_s = plan_start_s = next_replan_s = self._clock.now_s()
+        fence = self._fence
+        if fence is not None:
+            for name, point in (("start", state.position_m), ("goal", goal)):
+                if not fence.contains(point):
+                    raise GeofenceError(
+                        f"the {name} {np.round(point, 3).tolist()} is outside {fence.describe()}"
+                    )
+        events = self._events or EventLog(start_s, self._observer)
+        self._active_events = events
+        monitor = FlightMonitor(self._failsafe, events, self._probes, fence)
+        decision_timeout_s = self._failsafe.perception.after_s
         plan = _hold(state)
         decisions: list[Decision] = []
         track: list[list[float]] = []
-        next_replan_s = plan_start_s
-        start_s = plan_start_s
         outcome: Outcome | None = None
         observer = self._observer
-        if observer is not None:
-            observer.event(start_s, "navigate", f"to the goal {np.round(goal, 3).tolist()}")
+        events.event(start_s, "navigate", f"to the goal {np.round(goal, 3).tolist()}")
         next_timing_s = start_s + TIMING_WINDOW_S
         pending: Future[tuple[Observation, _Proposal]] | None = None
-        asked_s = last_decision_s = start_s
+        asked_s = start_s
+        holding = False
         while outcome is None:
             now_s = pacer.next_tick()
             with pacer.stage("tick"):
                 state = self._vehicle.state()
                 track.append([now_s, *state.position_m])
                 outcome = self._episode_outcome(now_s, start_s, state, goal)
-                if outcome is None and now_s - last_decision_s >= config.land_without_decisions_s:
+                verdict = monitor.check(now_s, state)
+                if outcome is None and verdict.action == "land":
                     outcome = "landed"
-                    self._event(now_s, "failsafe", "no decision: landing", "warning")
+                    events.event(now_s, "failsafe", f"land: {verdict.reason}", "warning")
+                elif outcome == "timeout" and holding:
+                    outcome = "holding"
                 if outcome is not None and observer is not None:
                     observer.tick(now_s, state, None)
                 if outcome is None:
-                    if pending is None and now_s >= next_replan_s:
-                        start = plan.sample(now_s - plan_start_s)
-                        pending, asked_s = self._ask(now_s, state, start, goal), now_s
+                    current = plan.sample(now_s - plan_start_s)
+                    if verdict.action == "hold" and not holding:
+                        holding = True
+                        plan, plan_start_s = self._hand_over(self._brake(current)), now_s
+                        events.event(now_s, "failsafe", f"hold: {verdict.reason}", "warning")
+                    elif verdict.action is None and holding:
+                        holding, next_replan_s = False, now_s
+                        events.event(now_s, "failsafe", "resume navigation")
+                    may_ask = not (holding and verdict.hold_policy)
+                    if pending is None and now_s >= next_replan_s and may_ask:
+                        pending, asked_s = self._ask(now_s, state, current, goal), now_s
                     if pending is not None and pending.done():
                         with pacer.stage("decide"):
-                            start = plan.sample(now_s - plan_start_s)
-                            adopted = self._adopt(pending, start, goal, now_s)
+                            adopted = self._adopt(pending, current, goal, now_s, monitor)
                         pending = None
                         next_replan_s = (asked_s if adopted else now_s) + config.replan_period_s
                         if adopted is None:
-                            plan, plan_start_s = self._hand_over(self._brake(start)), now_s
+                            plan, plan_start_s = self._hand_over(self._brake(current)), now_s
                         else:
                             observation, decision = adopted
                             decisions.append(decision)
                             plan, plan_start_s = self._hand_over(decision.plan), now_s
-                            last_decision_s = now_s
+                            holding = False
                             if observer is not None:
                                 observer.decision(observation, decision)
-                    elif pending is not None and now_s - asked_s > config.decision_timeout_s:
+                    elif pending is not None and now_s - asked_s > decision_timeout_s:
                         pending.cancel()
                         pending, next_replan_s = None, now_s
-                        plan = self._hand_over(self._brake(plan.sample(now_s - plan_start_s)))
-                        plan_start_s = now_s
-                        detail = f"no waypoint after {config.decision_timeout_s} s: holding"
-                        self._event(now_s, "decision-timeout", detail, "warning")
+                        detail = f"no waypoint after {decision_timeout_s} s"
+                        events.event(now_s, "decision-timeout", detail, "warning")
+                        monitor.perception(now_s, True, detail)
                     setpoint = setpoint_from_flat(plan.sample(now_s - plan_start_s))
                     if self._plan_sink is None:
                         with pacer.stage("setpoint"):
@@ -266,24 +300,27 @@ class NavigationLoop:
                 observer.timing(now_s, pacer.window_report(), TIMING_WINDOW_S)
                 next_timing_s += TIMING_WINDOW_S
         positions = np.asarray(track)[:, 1:]
-        result = FlightResult(
+        time_s = track[-1][0] - start_s
+        final_distance_m = float(np.linalg.norm(positions[-1] - goal))
+        path_length_m = float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
+        level = "info" if outcome == "reached" else "warning"
+        detail = f"{outcome} after {time_s:.2f} s, {final_distance_m:.3f} m away"
+        events.event(track[-1][0], outcome, detail, level)
+        if outcome == "reached":
+            self._after_arrival(goal, quat_to_yaw(state.quat_xyzw), track)
+        elif outcome == "landed":
+            self.land(track)
+        return FlightResult(
             outcome=outcome,
-            time_s=track[-1][0] - start_s,
-            final_distance_m=float(np.linalg.norm(positions[-1] - goal)),
-            path_length_m=float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum()),
+            time_s=time_s,
+            final_distance_m=final_distance_m,
+            path_length_m=path_length_m,
             decisions=decisions,
             timing=pacer.report(),
             track=np.asarray(track),
+            events=list(events.events),
+            inside_fence=None if fence is None else fence.contains_path(np.asarray(track)[:, 1:]),
         )
-        if observer is not None:
-            level = "info" if outcome == "reached" else "warning"
-            detail = f"{outcome} after {result.time_s:.2f} s, {result.final_distance_m:.3f} m away"
-            observer.event(track[-1][0], outcome, detail, level)
-        if outcome == "reached":
-            self._after_arrival(goal, quat_to_yaw(state.quat_xyzw))
-        elif outcome == "landed":
-            self._land()
-        return result
 
     def _hand_over(self, plan: PiecewisePolynomial) -> PiecewisePolynomial:
         """Give a new plan to the plan sink, if the vehicle flies plans itself."""
@@ -292,8 +329,7 @@ class NavigationLoop:
         return plan
 
     def _event(self, now_s: float, kind: str, detail: str, level: str = "info") -> None:
-        if self._observer is not None:
-            self._observer.event(now_s, kind, detail, level)
+        self._active_events.event(now_s, kind, detail, level)
 
     def _ask(
         self, now_s: float, state: VehicleState, start: FlatState, goal: np.ndarray
@@ -314,22 +350,30 @@ class NavigationLoop:
         start: FlatState,
         goal: np.ndarray,
         now_s: float,
+        monitor: FlightMonitor,
     ) -> tuple[Observation, Decision] | None:
-        """The finished decision planned from ``start``, or None if the policy failed."""
+        """The finished decision planned from ``start``, or None if the policy failed or the
+        fence refused it (the vehicle then brakes and holds)."""
         try:
             observation, proposal = pending.result()
         except Exception as error:
-            self._event(now_s, "decision-failed", f"{type(error).__name__}: {error}", "warning")
+            detail = f"{type(error).__name__}: {error}"
+            self._event(now_s, "decision-failed", detail, "warning")
+            monitor.perception(now_s, True, detail)
             return None
+        monitor.perception(now_s, False)
         fence = self._fence
         if fence is not None:
-            inside = fence.clip(proposal.target_world[:3])
-            if not np.allclose(inside, proposal.target_world[:3]):
-                detail = f"waypoint {np.round(proposal.target_world[:3], 2).tolist()} moved inside"
-                self._event(now_s, "geofence", detail, "warning")
-                proposal = dataclasses.replace(
-                    proposal, target_world=np.append(inside, proposal.target_world[3])
-                )
+            wanted = proposal.target_world[:3]
+            inside = fence.clip(start.position_m, wanted)
+            if inside is None or not np.allclose(inside, wanted):
+                where = "refused" if inside is None else "moved inside"
+                self._event(now_s, "geofence", f"waypoint {np.round(wanted, 2).tolist()} {where}")
+            if inside is None:
+                return None
+            proposal = dataclasses.replace(
+                proposal, target_world=np.append(inside, proposal.target_world[3])
+            )
         decision = self._decision(proposal, start, goal)
         if fence is not None and not fence.contains_path(decision.plan.sample_path(PATH_SAMPLES)):
             self._event(now_s, "geofence", "the segment would leave the fence: refused", "warning")
@@ -396,19 +440,18 @@ class NavigationLoop:
             policy_latency_ms=proposal.latency_ms,
         )
 
-    def _after_arrival(self, goal: np.ndarray, yaw_rad: float) -> None:
+    def _after_arrival(self, goal: np.ndarray, yaw_rad: float, track: list[list[float]]) -> None:
         config = self._config
         self._event(self._clock.now_s(), config.after_arrival, "after arrival")
         if config.after_arrival == "land":
-            self._land()
+            self.land(track)
             return
         hold = FullStateSetpoint.hover(goal, yaw_rad)
         pacer = Pacer(self._clock, config.setpoint_rate_hz)
         end_s = self._clock.now_s() + config.hover_after_s
         while (now_s := pacer.next_tick()) < end_s:
             self._vehicle.send_setpoint(hold)
-            if self._observer is not None:
-                self._observer.tick(now_s, self._vehicle.state(), hold)
+            self._track_tick(now_s, track, hold)
 
     def _brake(self, start: FlatState) -> PiecewisePolynomial:
         """Come to rest as soon as the limits allow and hold there (a failed decision)."""
@@ -419,12 +462,24 @@ class NavigationLoop:
         duration_s = segment_duration_s(start, target, limits, EndCondition.REST)
         return plan_segment(start, target, duration_s, EndCondition.REST)
 
-    def _land(self) -> None:
-        """Land where the vehicle is and stop the motors once down."""
+    def land(self, track: list[list[float]] | None = None) -> None:
+        """Land where the vehicle is and stop the motors once down; the states on the way
+        are appended to ``track`` and shown to the observer."""
         duration_s = self._config.land_duration_s
         self._vehicle.land(duration_s)
-        self._clock.sleep_until_s(self._clock.now_s() + duration_s + LANDING_SETTLE_S)
+        pacer = Pacer(self._clock, self._config.setpoint_rate_hz)
+        end_s = self._clock.now_s() + duration_s + LANDING_SETTLE_S
+        while (now_s := pacer.next_tick()) < end_s:
+            self._track_tick(now_s, [] if track is None else track, None)
         self._vehicle.stop()
+
+    def _track_tick(
+        self, now_s: float, track: list[list[float]], setpoint: FullStateSetpoint | None
+    ) -> None:
+        state = self._vehicle.state()
+        track.append([now_s, *state.position_m])
+        if self._observer is not None:
+            self._observer.tick(now_s, state, setpoint)
 
 
 def _hold(state: VehicleState) -> PiecewisePolynomial:

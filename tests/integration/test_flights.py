@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flight.geofence import Geofence
+from flight.geofence import Geofence, GeofenceError
 from flight.loop import NavigationLoop
 from flight.policies import DirectPolicy
 from sim.episode import run_episode
@@ -124,9 +124,15 @@ class Events:
 def test_the_geofence_keeps_every_segment_inside() -> None:
     profile = load_sim_profile()
     navigation = dataclasses.replace(profile.navigation, timeout_s=8.0)
-    fence = Geofence((-1.0, -1.0, 0.0), (1.2, 1.5, 2.0), margin_m=0.2)
+    # An L-shaped room; the straight line to the goal crosses the missing square.
+    fence = Geofence(
+        polygon_m=((-1.0, -1.0), (3.0, -1.0), (3.0, 0.0), (0.0, 0.0), (0.0, 2.0), (-1.0, 2.0)),
+        floor_m=0.0,
+        ceiling_m=2.0,
+        margin_m=0.2,
+    )
     events = Events()
-    with SimWorld(profile, load_scene("empty"), (0, 0, 1)) as world:
+    with SimWorld(profile, load_scene("empty"), (-0.5, 1.5, 1.0)) as world:
         loop = NavigationLoop(
             world.vehicle,
             world.camera,
@@ -137,10 +143,13 @@ def test_the_geofence_keeps_every_segment_inside() -> None:
             observer=events,
             fence=fence,
         )
-        result = loop.fly_to((2.0, 1.0, 1.0))  # beyond the fence: it can only get close
-    assert result.outcome == "timeout"
+        result = loop.fly_to((2.5, -0.5, 1.0))
+        with pytest.raises(GeofenceError, match=r"the goal \[1.0, 1.0, 1.0\] is outside"):
+            loop.fly_to((1.0, 1.0, 1.0))
+    assert result.outcome == "timeout"  # the direct policy cannot turn the corner
+    assert result.inside_fence
     assert fence.contains_path(result.track[:, 1:])
-    assert result.track[:, 1].max() > 0.8  # it went as far as the fence lets it
+    assert result.track[:, 1].max() > -0.25  # it went as far as the fence lets it: x = -0.2
     assert "geofence" in events.kinds
     for decision in result.decisions:
         assert fence.contains_path(decision.plan.sample_path(64))

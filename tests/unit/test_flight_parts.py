@@ -15,7 +15,6 @@ import zmq
 from flight.camera import NetworkView, decode_image
 from flight.camera_config import CameraConfig
 from flight.config import ConfigError
-from flight.geofence import Geofence
 from flight.hardware_profile import SITL_PROFILE, CameraStreamConfig, load_flight_profile
 from flight.interfaces import Telemetry
 from flight.perception_worker import PerceptionError, RemotePolicy
@@ -144,16 +143,3 @@ def test_flight_profile_errors_name_the_file_and_key(tmp_path: Path) -> None:
     bad.write_text(text.replace("rigid_body: cf1", "rigid_body: cf1\n  rate: 3"))
     with pytest.raises(ConfigError, match=r"unknown key 'mocap\.rate'"):
         load_flight_profile(bad)
-
-
-def test_geofence_clips_waypoints_by_its_margin_and_checks_whole_paths() -> None:
-    fence = Geofence((-1.0, -1.0, 0.0), (2.0, 1.0, 2.0), margin_m=0.25)
-    assert fence.clip(np.array([3.0, 0.0, 2.5])).tolist() == [1.75, 0.0, 1.75]
-    assert fence.clip(np.array([0.5, 0.5, 1.0])).tolist() == [0.5, 0.5, 1.0]
-    inside = np.array([[0.0, 0.0, 1.0], [1.9, 0.9, 1.9]])
-    assert fence.contains_path(inside)
-    assert not fence.contains_path(np.vstack([inside, [2.01, 0.0, 1.0]]))
-    with pytest.raises(ValueError, match="margin_m must be in"):
-        Geofence((0.0, 0.0, 0.0), (1.0, 1.0, 1.0), margin_m=0.6)
-    with pytest.raises(ValueError, match="min_m must lie below max_m"):
-        Geofence((0.0, 0.0, 0.0), (1.0, -1.0, 1.0))
