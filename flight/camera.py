@@ -16,6 +16,7 @@ in one remap.
 
 from __future__ import annotations
 
+import math
 import socket
 import struct
 import threading
@@ -50,6 +51,7 @@ class _FrameReader(ABC):
         self._lock = threading.Lock()
         self._frame: Frame | None = None
         self._repeats = 0
+        self._fresh_s = -math.inf
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -62,6 +64,8 @@ class _FrameReader(ABC):
         with self._lock:
             same = self._frame is not None and np.array_equal(self._frame.rgb, rgb)
             self._repeats = self._repeats + 1 if same else 0
+            if not same:
+                self._fresh_s = frame.stamp_s
             self._frame = frame
 
     def stop(self) -> None:
@@ -79,6 +83,11 @@ class _FrameReader(ABC):
         """Identical frames in a row just now (0 while the image changes): a frozen camera."""
         with self._lock:
             return self._repeats
+
+    def fresh_age_s(self) -> float:
+        """Seconds since a frame that differed from the one before (inf before any)."""
+        with self._lock:
+            return self._now_s() - self._fresh_s
 
 
 class AiDeckCamera(_FrameReader):

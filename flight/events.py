@@ -33,13 +33,13 @@ class EventLog:
     def __init__(self, origin_s: float, sink: EventSink | None = None) -> None:
         self.origin_s = origin_s
         self.events: list[FlightEvent] = []
-        self._sink = sink
+        self.sink = sink
 
     def event(self, now_s: float, kind: str, detail: str, level: str = "info") -> None:
         """Keep one event and pass it on."""
         self.events.append(FlightEvent(now_s - self.origin_s, kind, detail, level))
-        if self._sink is not None:
-            self._sink.event(now_s, kind, detail, level)
+        if self.sink is not None:
+            self.sink.event(now_s, kind, detail, level)
 
     def kinds(self) -> list[str]:
         """The kinds in order."""

@@ -41,7 +41,9 @@ from flight.camera import (
 from flight.camera_config import CameraConfig
 from flight.config import ConfigError
 from flight.crazyflie import CrazyflieError, CrazyflieVehicle
+from flight.events import EventLog
 from flight.hardware_profile import FlightProfile, load_flight_profile
+from flight.health import HardwareProbes
 from flight.interfaces import Policy
 from flight.loop import FlightResult, NavigationLoop, Outcome
 from flight.mocap import MocapError, MocapPoseSource
@@ -103,6 +105,7 @@ class HardwareFlight:
         self.stack = ExitStack()
         self.navigation_started_s = math.inf
         self.recorder: FlightRecorder | None = None
+        self.events = EventLog(self.clock.now_s())
         self._next_telemetry_s = -math.inf
         try:
             with _stage("perception"):
@@ -162,6 +165,7 @@ class HardwareFlight:
         recorder = FlightRecorder(path, {"git_revision": git_revision(), **metadata}, now_s)
         self.stack.callback(recorder.close)
         recorder.camera(now_s, camera)
+        self.events.sink = recorder
         self.mocap.add_listener(
             lambda pose: recorder.pose("/mocap/pose", pose.stamp_s, pose.position_m, pose.quat_xyzw)
         )
@@ -199,19 +203,25 @@ class HardwareFlight:
             goal_m=goal,
         )
         results = run_checks(self.profile, inputs)
-        if self.recorder is not None:
-            for result in results:
-                self.recorder.check(self.clock.now_s(), result.name, result.passed, result.detail)
+        for result in results:
+            now_s = self.clock.now_s()
+            verdict, level = ("pass", "info") if result.passed else ("FAIL", "error")
+            self.events.event(
+                now_s, "preflight", f"{result.name}: {verdict}: {result.detail}", level
+            )
+            if self.recorder is not None:
+                self.recorder.check(now_s, result.name, result.passed, result.detail)
         return results
 
     def fly(self, goal: tuple[float, float, float], training: SimProfile) -> FlightResult:
-        """Arm, take off, navigate (landing at the goal, or on Ctrl+C)."""
+        """Arm, take off, navigate (landing at the goal, on a failsafe, at the time limit or
+        on Ctrl+C)."""
         setup = self.profile.vehicle
         self.vehicle.arm()
         start = self.vehicle.state().position_m
         self.vehicle.takeoff(float(start[2]) + setup.takeoff_height_m, setup.takeoff_duration_s)
         self.clock.sleep_until_s(self.clock.now_s() + setup.takeoff_duration_s + 0.5)
-        interrupts = _Interrupts(self.vehicle)
+        interrupts = _Interrupts(self.vehicle, self.events, self.clock)
         camera = NetworkCamera(self.source, NetworkView(self.profile.camera, training.camera))
         with ThreadPoolExecutor(1, thread_name_prefix="decide") as decider:
             loop = NavigationLoop(
@@ -225,6 +235,9 @@ class HardwareFlight:
                 decider=decider,
                 plan_sink=self.vehicle.fly_plan if setup.trajectory == "upload" else None,
                 fence=self.profile.geofence,
+                failsafe=self.profile.failsafe,
+                probes=HardwareProbes(self.mocap, self.source, self.vehicle),
+                events=self.events,
             )
             switch_interval_s = sys.getswitchinterval()
             sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)  # the loop thread waits less
@@ -232,7 +245,11 @@ class HardwareFlight:
                 with interrupts:
                     self.navigation_started_s = self.clock.now_s()
                     print(f"navigating to {list(goal)}", flush=True)
-                    return loop.fly_to(goal)
+                    result = loop.fly_to(goal)
+                    if result.outcome in ("timeout", "holding"):
+                        self.events.event(self.clock.now_s(), "land", "at the end of the flight")
+                        loop.land()
+                    return result
             finally:
                 sys.setswitchinterval(switch_interval_s)
 
@@ -251,8 +268,10 @@ def _stage(check: str) -> Iterator[None]:
 class _Interrupts:
     """Ctrl+C: the first asks the loop to land, the second stops the motors."""
 
-    def __init__(self, vehicle: CrazyflieVehicle) -> None:
+    def __init__(self, vehicle: CrazyflieVehicle, events: EventLog, clock: WallClock) -> None:
         self._vehicle = vehicle
+        self._events = events
+        self._clock = clock
         self.count = 0
 
     def check(self, now_s: float, state: VehicleState) -> Outcome | None:
@@ -263,6 +282,8 @@ class _Interrupts:
         print("\nCtrl+C: landing" if self.count == 1 else "\nCtrl+C again: motors off", flush=True)
         if self.count > 1:
             self._vehicle.emergency_stop()
+        action = "land" if self.count == 1 else "emergency stop"
+        self._events.event(self._clock.now_s(), "ctrl-c", action, "warning")
 
     def __enter__(self) -> _Interrupts:
         self._previous = signal.signal(signal.SIGINT, self._handle)
@@ -344,6 +365,8 @@ def main(argv: list[str] | None = None) -> int:
             "wall_time_s": round(time.monotonic() - started_wall_s, 3),
             "seed": None,
             **link_figures(flight, flight.navigation_started_s),
+            "inside_fence": result.inside_fence,
+            "events": flight.events.to_list(),
         }
         if flight.recorder is not None:
             flight.recorder.outcome(flight.clock.now_s(), record)

@@ -7,6 +7,7 @@ In a profile (``geofence:``) either ``min_m`` and ``max_m`` (an axis-aligned box
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,7 +93,7 @@ class Geofence:
             return f"the box {list(self.min_m)}..{list(self.max_m or ())}"
         return f"the polygon {[list(c) for c in self.polygon_m]} from z {low} to {high}"
 
-    def contains(self, point_m: tuple[float, ...] | list[float] | np.ndarray) -> bool:
+    def contains(self, point_m: Sequence[float] | np.ndarray) -> bool:
         """Whether ``point_m`` lies inside the fence."""
         return bool(self.contains_path(np.asarray(point_m, dtype=float)[None, :3]))
 
@@ -106,9 +107,9 @@ class Geofence:
 
     def clip(self, start_m: np.ndarray, target_m: np.ndarray) -> np.ndarray | None:
         """The waypoint to fly to instead of ``target_m`` from ``start_m``: ``target_m`` if
-        the line to it lies ``margin_m`` inside the fence, else the farthest point along the
-        line before it leaves that inner region (after the line enters that inner region, if ``start_m`` is outside it);
-        None if the line never does."""
+        the line to it stays ``margin_m`` inside the fence, else the farthest point along
+        the line before it leaves that inner region (once it has entered it, if
+        ``start_m`` lies outside); None if the line never enters it."""
         start, target = np.asarray(start_m, dtype=float), np.asarray(target_m, dtype=float)
         fractions = np.linspace(0.0, 1.0, CLIP_SAMPLES + 1)
         points = start + fractions[:, None] * (target - start)

@@ -20,6 +20,7 @@ from urllib.parse import urlparse
 
 from flight.camera_config import CameraConfig
 from flight.config import load_config
+from flight.failsafe import FailsafeConfig
 from flight.geofence import Geofence
 
 SITL_PROFILE = Path(__file__).resolve().parent.parent / "configs" / "sitl.yaml"
@@ -198,6 +199,7 @@ class FlightProfile:
     vehicle: VehicleSetup = field(default_factory=VehicleSetup)
     perception: PerceptionWorkerConfig = field(default_factory=PerceptionWorkerConfig)
     preflight: PreflightLimits = field(default_factory=PreflightLimits)
+    failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
     training_profile: str = "configs/sim.yaml"
     """The simulation profile the network was trained with: navigation and its view."""
 

@@ -73,7 +73,11 @@ class MocapPoseSource:
 
     def add_listener(self, listener: Callable[[Pose], None]) -> None:
         """Call ``listener(pose)`` on the reader thread for every pose that arrives."""
-        self._listeners.append(listener)
+        self._listeners = [*self._listeners, listener]
+
+    def remove_listener(self, listener: Callable[[Pose], None]) -> None:
+        """Stop calling ``listener`` (from any thread)."""
+        self._listeners = [known for known in self._listeners if known != listener]
 
     def stop(self) -> None:
         """Stop reading (the thread ends at the next frame)."""

@@ -18,6 +18,7 @@ import json
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,8 +27,10 @@ import zmq
 
 from flight.child_process import first_line
 from flight.types import Observation, Waypoint
+from sim.faults import Fault, FaultError, parse_fault
 
 READY = "perception worker ready:"
+STALL_S = 2.0  # how late a policy-timeout fault answers
 START_TIMEOUT_S = 120.0
 
 
@@ -35,8 +38,12 @@ class PerceptionError(RuntimeError):
     """The worker did not answer in time or answered with an error."""
 
 
-def serve(bind: str, model_path: Path | None) -> None:
-    """Answer requests until interrupted; print the ready line with the bound endpoint."""
+def serve(bind: str, model_path: Path | None, faults: Sequence[Fault] = ()) -> None:
+    """Answer requests until interrupted; print the ready line with the bound endpoint.
+
+    ``faults`` (``policy-nan``, ``policy-timeout``; ``at`` counts from the first waypoint
+    asked for) rehearse a failing network: a NaN waypoint, or an answer that comes too
+    late for any client timeout."""
     from perception.model import SHIPPED_MODEL, file_sha256, load_model
     from perception.policy import LearnedPolicy
 
@@ -47,6 +54,7 @@ def serve(bind: str, model_path: Path | None) -> None:
     socket.setsockopt(zmq.LINGER, 0)
     socket.bind(bind)
     print(f"{READY} {socket.getsockopt_string(zmq.LAST_ENDPOINT)} model {path}", flush=True)
+    first_request_s: float | None = None
     while True:
         frames = socket.recv_multipart()
         try:
@@ -55,6 +63,10 @@ def serve(bind: str, model_path: Path | None) -> None:
                 answer: dict[str, Any] = {"ready": True, "model_sha256": sha256}
             else:
                 started = time.perf_counter()
+                first_request_s = started if first_request_s is None else first_request_s
+                since_s = started - first_request_s
+                if any(f.kind == "policy-timeout" and f.active(since_s) for f in faults):
+                    time.sleep(STALL_S)
                 rgb = np.frombuffer(frames[1], np.uint8).reshape(header["shape"])
                 waypoint = policy.waypoint(
                     rgb,
@@ -62,6 +74,8 @@ def serve(bind: str, model_path: Path | None) -> None:
                     np.array(header["velocity_heading_mps"]),
                     float(header["yaw_rate_radps"]),
                 )
+                if any(f.kind == "policy-nan" and f.active(since_s) for f in faults):
+                    waypoint = Waypoint(np.full(3, np.nan), float("nan"))
                 answer = {
                     "waypoint": waypoint.as_array().tolist(),
                     "latency_ms": (time.perf_counter() - started) * 1000.0,
@@ -176,12 +190,30 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m flight.perception_worker", description=__doc__)
     parser.add_argument("--bind", default="tcp://127.0.0.1:5560", help="ZeroMQ endpoint to bind")
     parser.add_argument("--model", type=Path, help="model file (default: the shipped one)")
+    parser.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="KIND[:at=S,ms=MS]",
+        help="rehearse a failing network (repeatable): policy-nan, policy-timeout; "
+        "at counts from the first waypoint asked for",
+    )
     args = parser.parse_args(argv)
     if args.model is not None and not args.model.is_file():
         print(f"error: --model {args.model} is not a file", file=sys.stderr)
         return 2
     try:
-        serve(args.bind, args.model)
+        faults = [parse_fault(spec) for spec in args.fault]
+        for fault in faults:
+            if fault.target != "policy":
+                raise FaultError(
+                    f"--fault {fault.kind}: the worker injects policy-nan, policy-timeout"
+                )
+    except FaultError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    try:
+        serve(args.bind, args.model, faults)
     except KeyboardInterrupt:
         return 0
     except zmq.ZMQError as error:

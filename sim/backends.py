@@ -61,6 +61,8 @@ class SimVehicle:
     def __init__(self, physics: Physics, armed: bool = False) -> None:
         self._physics = physics
         self._armed = armed
+        self.landing = False
+        """Whether a landing was commanded (a touchdown is then no collision)."""
 
     def arm(self) -> None:
         """Arm the motors."""
@@ -72,6 +74,7 @@ class SimVehicle:
 
     def land(self, duration_s: float) -> None:
         """Start a high-level landing to the floor (z = 0); the motors stop on arrival."""
+        self.landing = True
         self._high_level().land(0.0, duration_s, self._physics.time_s, self.state())
 
     def send_setpoint(self, setpoint: FullStateSetpoint) -> None:

@@ -8,8 +8,18 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from flight.events import EventLog
 from flight.interfaces import Policy
 from flight.loop import EpisodeCheck, FlightResult, NavigationLoop
+from sim.fault_injection import (
+    FaultyCamera,
+    FaultyPolicy,
+    FaultyPoseSource,
+    FaultyVehicle,
+    InjectedFaults,
+    SimProbes,
+)
+from sim.faults import Fault
 from sim.flight_log import start_flight_log
 from sim.profile import SimProfile
 from sim.scene import Scene
@@ -24,8 +34,9 @@ class EpisodeOutcome:
 
     Attributes:
         success: reached within ``SUCCESS_RADIUS_M`` of the goal without collision.
-        outcome: ``reached``, ``collided``, ``timeout`` or ``landed`` (by a failsafe).
-        collided: the vehicle touched a scene body.
+        outcome: ``reached``, ``collided``, ``timeout``, ``landed`` (by a failsafe) or
+            ``holding`` (a failsafe held it when the time ran out).
+        collided: the vehicle touched a scene body (not the floor's touch of a landing).
         final_distance_m: distance to the goal when the outcome was decided.
         time_s: simulated flight time.
         path_length_m: distance flown.
@@ -34,6 +45,9 @@ class EpisodeOutcome:
         policy: policy name.
         scene: scene name.
         wall_time_s: host time the flight took.
+        inside_fence: the whole flight, landing included, stayed inside the scene's fence.
+        events: every event (phases, geofence, faults, failsafe actions) as
+            ``{t_s, kind, detail}``, ``t_s`` from the start of the simulation.
     """
 
     success: bool
@@ -47,6 +61,8 @@ class EpisodeOutcome:
     policy: str
     scene: str
     wall_time_s: float
+    inside_fence: bool
+    events: list[dict[str, object]]
 
     def to_dict(self) -> dict[str, object]:
         """The outcome as a JSON-ready dict."""
@@ -73,15 +89,22 @@ def run_episode(
     gui: bool = False,
     log: FlightLogRequest | None = None,
     real_time: bool = False,
+    faults: Sequence[Fault] = (),
 ) -> tuple[EpisodeOutcome, FlightResult]:
-    """Fly ``policy`` from ``start_m`` (hovering) to ``goal_m`` in ``scene``.
+    """Fly ``policy`` from ``start_m`` (hovering) to ``goal_m`` in ``scene``, inside the
+    scene's geofence, with the profile's failsafes watching.
 
     With ``log`` the flight is recorded to an MCAP file (``flightlog``); with
-    ``real_time`` (or ``gui``) the simulation keeps pace with the wall clock.
+    ``real_time`` (or ``gui``) the simulation keeps pace with the wall clock; ``faults``
+    are injected on the way (``sim.fault_injection``).
+
+    Raises:
+        GeofenceError: the start or the goal lies outside the scene's fence.
+        FaultError: a fault the in-process sim does not inject.
     """
     wall_start_s = time.perf_counter()
+    fence = scene.flight_fence(profile.geofence_margin_m)
     with SimWorld(profile, scene, start_m, start_yaw_rad, gui=gui, real_time=real_time) as world:
-        checks: list[EpisodeCheck] = [world.check]
         recorder, outcome_extra = None, {}
         if log is not None:
             outcome_extra = log.outcome_extra
@@ -94,16 +117,27 @@ def run_episode(
             recorder, record_truth = start_flight_log(
                 log.path, world, profile.camera, {**metadata, **log.metadata}
             )
-            checks.append(record_truth)
         try:
+            events = EventLog(0.0, recorder)
+            injected = InjectedFaults(faults, world.clock.now_s, events)
+            vehicle = FaultyVehicle(world.vehicle, injected)
+            camera = FaultyCamera(world.camera, injected)
+            probes = SimProbes(FaultyPoseSource(world.pose_source, injected), camera, vehicle)
+            checks: list[EpisodeCheck] = [world.check, injected.check]
+            if recorder is not None:
+                checks.append(record_truth)
             loop = NavigationLoop(
-                world.vehicle,
-                world.camera,
+                vehicle,
+                camera,
                 world.clock,
-                policy,
+                FaultyPolicy(policy, injected),
                 profile.navigation,
                 checks,
                 recorder,
+                fence=fence,
+                failsafe=profile.failsafe,
+                probes=probes,
+                events=events,
             )
             result = loop.fly_to(goal_m)
             collided = world.collided
@@ -156,4 +190,6 @@ def _outcome(
         policy=policy.name,
         scene=scene.name,
         wall_time_s=round(time.perf_counter() - wall_start_s, 3),
+        inside_fence=bool(result.inside_fence),
+        events=[event.to_dict() for event in result.events],
     )

@@ -14,6 +14,7 @@ from flight.config import ConfigError
 from flightlog.provenance import flight_metadata
 from sim.episode import FlightLogRequest, run_episode
 from sim.episodes import draw_episodes
+from sim.faults import IN_PROCESS_FAULTS, parse_fault
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
 from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from sim.scene import Scene, load_scene
@@ -75,6 +76,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         action="store_true",
         help="keep pace with the wall clock, as on hardware (default: as fast as it runs)",
     )
+    parser.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="KIND[:KEY=VALUE,...]",
+        help="inject a fault (repeatable): "
+        + ", ".join(IN_PROCESS_FAULTS)
+        + "; keys at=S (start, simulated s), ms=MS (length; default: to the end) and the "
+        "kind's own: mocap-jump dx,dy,dz (m), battery-low volts",
+    )
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the outcome as JSON")
     parser.add_argument(
         "--log", type=Path, metavar="PATH", help="record the flight to this MCAP file"
@@ -97,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: --gui needs a display (DISPLAY is not set)", file=sys.stderr)
         return 2
     try:
+        faults = [parse_fault(spec) for spec in args.fault]
         profile = load_sim_profile(args.config)
         scene = load_scene(args.scene)
         start, goal, yaw_rad = _start_and_goal(args, profile, scene)
@@ -116,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             gui=args.gui,
             log=log,
             real_time=args.real_time,
+            faults=faults,
         )
     except (ConfigError, FileNotFoundError, StartBlockedError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
@@ -129,6 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{'n/a' if outcome.min_clearance_m is None else f'{outcome.min_clearance_m:.2f} m'}"
         f" [{outcome.policy} in {outcome.scene}]"
     )
+    for event in outcome.events:
+        print(f"  {event['t_s']:7.2f} s  {event['kind']}: {event['detail']}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(record, indent=2) + "\n")

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from flight.camera_config import CameraConfig
 from flight.config import load_config
+from flight.failsafe import FailsafeConfig
 from flight.loop import NavigationConfig
 from planning.expert import ExpertConfig
 
@@ -24,6 +25,9 @@ class SimProfile:
         navigation: the navigation loop; its view cone must fit inside the camera's view.
         direct_max_step_m: how far ahead the ``direct`` policy places its waypoint.
         expert: the privileged expert's settings.
+        failsafe: the in-flight monitor's action for each case (``flight.failsafe``).
+        geofence_margin_m: a scene without a ``geofence`` of its own is fenced this far
+            inside its walls, floor and ceiling, and waypoints stay this much further in.
     """
 
     vehicle: str
@@ -32,6 +36,8 @@ class SimProfile:
     physics_hz: float = 500.0
     direct_max_step_m: float = 1.0
     expert: ExpertConfig = field(default_factory=ExpertConfig)
+    failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
+    geofence_margin_m: float = 0.1
 
     def __post_init__(self) -> None:
         cone = self.navigation.view_cone

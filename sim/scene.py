@@ -26,6 +26,7 @@ import pybullet_data
 import yaml
 
 from flight.config import SUPPORTED_VERSION, ConfigError, load_config
+from flight.geofence import Geofence
 from sim.textures import (
     PROCEDURAL_PREFIX,
     TEXTURE_REPEAT_M,
@@ -550,6 +551,7 @@ class Scene:
     poles: tuple[Pole, ...] = ()
     assets: tuple[Asset, ...] = ()
     rooms: tuple[Room, ...] = ()
+    geofence: Geofence | None = None
 
     def __post_init__(self) -> None:
         names = [room.name for room in self.rooms]
@@ -595,6 +597,21 @@ class Scene:
         """The name of the first room whose region holds the point (x, y[, z]), if any."""
         xy = (float(point_m[0]), float(point_m[1]))
         return next((room.name for room in self.rooms if room.contains(xy)), None)
+
+    def flight_fence(self, margin_m: float) -> Geofence:
+        """The geofence of flights in this scene: its ``geofence``, or else the flyable
+        interior shrunk by ``margin_m`` from the walls and the ceiling (its floor is the
+        floor, where landings end), waypoints a further ``margin_m`` inside.
+
+        Raises:
+            ValueError: no ``geofence`` and the scene is unbounded.
+        """
+        if self.geofence is not None:
+            return self.geofence
+        low, high = self.interior_bounds()
+        inner_low = (low[0] + margin_m, low[1] + margin_m, low[2])
+        inner_high = (high[0] - margin_m, high[1] - margin_m, high[2] - margin_m)
+        return Geofence.box(inner_low, inner_high, margin_m)
 
     def interior_bounds(self) -> tuple[Vec3, Vec3]:
         """The flyable box: inside the outer walls, from the floor to the ceiling.

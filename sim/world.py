@@ -17,6 +17,10 @@ from sim.scene import Scene, build_scene
 from sim.vehicle_params import load_vehicle
 
 CLEARANCE_HORIZON_M = 50.0
+TOUCHDOWN_SPEED_MPS = 0.5
+"""Coming to rest on a surface slower than this in a commanded landing is no collision."""
+SUPPORT_NORMAL_Z = 0.7
+"""A contact whose normal points up at least this much holds the vehicle from below."""
 
 
 class StartBlockedError(ValueError):
@@ -27,8 +31,10 @@ class SimWorld:
     """One simulated flight: the vehicle hovering at ``start_m`` in ``scene``.
 
     Collisions are contacts of the vehicle with any scene body (floor included),
-    checked after every physics step. Clearance is the distance from the vehicle's
-    collision shape to the nearest wall or box, sampled at every loop tick. With
+    checked after every physics step, except the touchdown of a landing (slow, on a
+    surface below: the floor or a table top).
+    Clearance is the distance from the vehicle's collision shape to the nearest wall or
+    box, sampled at every loop tick. With
     ``real_time`` the flight keeps pace with the wall clock (as on hardware); with ``gui``
     the PyBullet window opens and the flight plays in real time.
     """
@@ -78,8 +84,19 @@ class SimWorld:
         self.close()
 
     def _detect_collision(self) -> None:
-        if not self.collided and self.physics.contact_body_ids():
-            self.collided = True
+        if self.collided:
+            return
+        contacts = p.getContactPoints(
+            bodyA=self.physics.drone_id, physicsClientId=self.physics.client
+        )
+        if not contacts:
+            return
+        if self.vehicle.landing:
+            speed_mps = float(np.linalg.norm(self.physics.state().velocity_mps))
+            from_below = all(contact[7][2] >= SUPPORT_NORMAL_Z for contact in contacts)
+            if from_below and speed_mps < TOUCHDOWN_SPEED_MPS:
+                return
+        self.collided = True
 
     def _clearance_m(self) -> float | None:
         if not self.obstacle_ids:

@@ -30,6 +30,7 @@ def _rates(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "success_rate": successes / n if n else 0.0,
         "collision_rate": sum(bool(r["collided"]) for r in rows) / n if n else 0.0,
         "timeout_rate": sum(r["outcome"] == "timeout" for r in rows) / n if n else 0.0,
+        "failsafe_rate": sum(r["outcome"] in ("landed", "holding") for r in rows) / n if n else 0.0,
         "ci95": list(wilson_interval(successes, n)),
         "mean_time_to_goal_s": sum(r["time_s"] for r in reached) / len(reached)
         if reached

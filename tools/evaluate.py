@@ -25,6 +25,7 @@ from flight.config import ConfigError
 from flightlog.provenance import flight_metadata
 from sim.episode import FlightLogRequest, run_episode, with_time_limit
 from sim.episodes import Episode, draw_episodes
+from sim.faults import Fault
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
 from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from sim.scene import Scene, load_scene, scene_names
@@ -44,9 +45,10 @@ def fly_episode(
     model: Path | None = None,
     log_dir: Path | None = None,
     config: Path = DEFAULT_PROFILE,
+    faults: Sequence[Fault] = (),
 ) -> dict[str, Any]:
-    """Fly one episode; its definition and outcome as one record. With ``log_dir`` the
-    flight is recorded to ``LOG_DIR/SCENE-SEED-INDEX.mcap``."""
+    """Fly one episode (with ``faults`` injected); its definition and outcome as one
+    record. With ``log_dir`` the flight is recorded to ``LOG_DIR/SCENE-SEED-INDEX.mcap``."""
     profile = with_time_limit(profile, episode.geodesic_m)
     seed = episode.seed + episode.index
     policy = make_sim_policy(policy_name, profile, scene, seed, model)
@@ -63,7 +65,14 @@ def fly_episode(
             Path(log_dir) / name, flight_metadata(config, policy_name, model, seed), extra
         )
     outcome, _ = run_episode(
-        profile, scene, episode.start_m, episode.goal_m, policy, episode.start_yaw_rad, log=log
+        profile,
+        scene,
+        episode.start_m,
+        episode.goal_m,
+        policy,
+        episode.start_yaw_rad,
+        log=log,
+        faults=faults,
     )
     return {**outcome.to_dict(), **extra}
 

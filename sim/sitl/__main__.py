@@ -33,10 +33,10 @@ import zmq
 
 from flight.config import ConfigError
 from flight.hardware_profile import SITL_PROFILE, FlightProfile, load_flight_profile
+from sim.faults import Fault, FaultError, FaultSchedule, describe_faults, parse_fault
 from sim.profile import DEFAULT_PROFILE, load_sim_profile
 from sim.scene import load_scene
 from sim.sitl.aideck import CameraSettings
-from sim.sitl.faults import Fault, FaultError, FaultSchedule, describe_faults, parse_fault
 from sim.sitl.natnet import MocapSettings
 from sim.sitl.processes import run_camera, run_mocap
 from sim.sitl.world import Endpoints, SitlWorld
@@ -161,6 +161,12 @@ def main(argv: list[str] | None = None) -> int:
         sim_profile = load_sim_profile(args.profile)
         scene = load_scene(args.scene)
         faults = [parse_fault(spec) for spec in args.fault]
+        for fault in faults:
+            if fault.target == "policy":
+                raise FaultError(
+                    f"--fault {fault.kind}: the perception worker injects it "
+                    "(python -m flight.perception_worker --fault ...)"
+                )
     except (ConfigError, FaultError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -38,10 +38,10 @@ import zmq
 from flight.camera_config import CameraConfig
 from flight.types import Pose
 from sim.camera import SimCamera
+from sim.faults import FaultSchedule
 from sim.scene import Scene, build_scene
 from sim.sitl.bus import CAMERA, TRUTH, Truth, drain, subscriber
 from sim.sitl.crtp import compress_quaternion
-from sim.sitl.faults import FaultSchedule
 
 IMAGE_MAGIC = 0xBC
 HEADER_FORMAT = "<BHHBBIIhhhI"

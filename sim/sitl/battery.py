@@ -35,7 +35,7 @@ class Battery:
     def __init__(self, charge: float = 0.95) -> None:
         self.charge = charge
         self.extra_sag_v = 0.0
-        """An added drop (the battery-sag fault), volts."""
+        """An added drop (the battery-low fault), volts."""
         self.current_a = IDLE_CURRENT_A
         self.voltage_v = self.open_circuit_v()
 

@@ -27,8 +27,8 @@ import numpy as np
 import zmq
 
 from flight.frames import quat_multiply
+from sim.faults import FaultSchedule
 from sim.sitl.bus import TRUTH, Truth, drain, subscriber
-from sim.sitl.faults import FaultSchedule
 
 NAT_CONNECT, NAT_SERVERINFO, NAT_REQUEST_MODELDEF, NAT_MODELDEF, NAT_FRAMEOFDATA = 0, 1, 4, 5, 7
 NATNET_VERSION = (3, 0, 0, 0)

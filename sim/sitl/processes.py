@@ -7,9 +7,9 @@ import signal
 from collections.abc import Callable
 from multiprocessing.synchronize import Event
 
+from sim.faults import Fault, FaultSchedule
 from sim.scene import load_scene
 from sim.sitl.aideck import AiDeckStreamer, CameraSettings
-from sim.sitl.faults import Fault, FaultSchedule
 from sim.sitl.natnet import MocapSettings, NatNetServer
 
 

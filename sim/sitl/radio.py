@@ -20,8 +20,8 @@ cflib's own sources. Replies go to the address a request came from. The services
 - console (0): the firmware's messages.
 
 Faults: ``radio-loss`` drops that share of the setpoint, pose and log-data packets
-(what the radio's retries would not save); ``link-cut`` drops every packet both ways;
-``battery-sag`` lowers the battery voltage.
+(what the radio's retries would not save); ``link-loss`` drops every packet both ways;
+``battery-low`` lowers the battery voltage.
 """
 
 from __future__ import annotations
@@ -41,8 +41,8 @@ import numpy as np
 import zmq
 
 from flight.types import FullStateSetpoint
+from sim.faults import FaultSchedule
 from sim.sitl.crtp import MAX_PAYLOAD_BYTES, Packet, Port, decompress_quaternion
-from sim.sitl.faults import FaultSchedule
 from sim.sitl.firmware import SUPERVISOR_BITS, SimFirmware
 from sim.sitl.toc import LOG_FORMATS, LOG_TOC, PARAM_DEFAULTS, PARAM_TOC, Toc
 
@@ -149,10 +149,10 @@ class RadioLink:
         fault = self._faults.active(kind, self._now_s())
         if fault is None:
             return False
-        return kind == "link-cut" or self._rng.uniform(0.0, 100.0) < fault.number("percent")
+        return kind == "link-loss" or self._rng.uniform(0.0, 100.0) < fault.number("percent")
 
     def _send(self, packet: Packet) -> None:
-        if self._client is not None and not self._faulty("link-cut"):
+        if self._client is not None and not self._faulty("link-loss"):
             self._socket.sendto(packet.encode(), self._client)
 
     def _receive(self, datagram: bytes, sender: tuple[str, int]) -> None:
@@ -162,7 +162,7 @@ class RadioLink:
         if packet.port == Port.LINK and packet.channel == 3:  # the scan's null packet
             self._socket.sendto(Packet(Port.LINK, 3, b"").encode(), sender)
             return
-        if self._faulty("link-cut") or (packet.port in LOSSY_PORTS and self._faulty("radio-loss")):
+        if self._faulty("link-loss") or (packet.port in LOSSY_PORTS and self._faulty("radio-loss")):
             self.counters["packets_lost"] += 1
             return
         self._client = sender

@@ -21,11 +21,11 @@ import pybullet as p
 import zmq
 
 from flight.frames import quat_to_yaw
+from sim.faults import FaultError, FaultSchedule, parse_fault
 from sim.physics import Physics
 from sim.profile import SimProfile
 from sim.scene import Scene, build_scene
 from sim.sitl.bus import CAMERA, FAULT, TRUTH, Truth
-from sim.sitl.faults import FaultError, FaultSchedule, parse_fault
 from sim.sitl.firmware import SimFirmware
 from sim.sitl.radio import RadioLink
 from sim.vehicle_params import load_vehicle
@@ -176,6 +176,9 @@ class SitlWorld:
             return {"rebooted": True}
         if command == "reset":
             with self._lock:
+                if "start_m" in request:
+                    x, y = (float(v) for v in request["start_m"])
+                    self._start = ([x, y, self._start[0][2]], float(request.get("yaw_rad", 0.0)))
                 self._place_at_start()
                 self.firmware.reboot()
                 self.collided = False
@@ -224,7 +227,7 @@ class SitlWorld:
                 origin_s -= lead_s
                 self.lag_slips += 1
             with self._lock:
-                sag = self.faults.active("battery-sag", self.physics.time_s)
+                sag = self.faults.active("battery-low", self.physics.time_s)
                 self.firmware.battery.extra_sag_v = 0.0 if sag is None else sag.number("volts")
                 self.physics.step()
                 if not self.collided and self.physics.contact_body_ids() & self._obstacles:

@@ -108,7 +108,7 @@ def test_radio_loss_drops_that_share_of_log_packets(control: ControlClient, perc
 
 def test_link_cut_silences_the_link_then_it_recovers(control: ControlClient) -> None:
     with connected() as cf:
-        received = log_battery(cf, 1.2, "link-cut:ms=500", control)
+        received = log_battery(cf, 1.2, "link-loss:ms=500", control)
     stamps = np.array([0.0] + [t for t, _ in received])
     assert np.diff(stamps).max() > 0.4  # the cut
     assert stamps[-1] > 1.0  # and back
@@ -116,7 +116,7 @@ def test_link_cut_silences_the_link_then_it_recovers(control: ControlClient) -> 
 
 def test_battery_sag_lowers_the_voltage(control: ControlClient) -> None:
     with connected() as cf:
-        received = log_battery(cf, 1.5, "battery-sag:ms=1000,volts=0.6", control)
+        received = log_battery(cf, 1.5, "battery-low:ms=1000,volts=0.6", control)
     before = received[0][1]
     sagged = np.mean([v for t, v in received if 0.7 < t < 1.0])
     recovered = received[-1][1]

@@ -53,7 +53,7 @@ def test_every_check_passes_with_the_shipped_model(control: ControlClient) -> No
     ("fault", "args", "check"),
     [
         (None, ["--goal", "9", "1", "1"], "goal in fence"),
-        ("battery-sag:volts=0.5", [], "battery"),
+        ("battery-low:volts=0.5", [], "battery"),
         ("camera-freeze:ms=30000", [], "camera"),
     ],
 )

@@ -13,7 +13,7 @@ from planning.polynomial import Piece
 from sim.sitl.battery import Battery
 from sim.sitl.crtp import Packet, compress_quaternion, decompress_quaternion
 from sim.sitl.estimator import ExternalPoseEstimator
-from sim.sitl.faults import FaultError, parse_fault
+from sim.faults import FaultError, parse_fault
 from sim.sitl.firmware import _reversed, _scaled
 from sim.sitl.toc import LOG_TOC, PARAM_TOC
 
@@ -60,11 +60,11 @@ def test_fault_specs_parse_with_defaults_and_name_what_is_wrong() -> None:
     assert (fault.at_s, fault.duration_s, fault.values["mode"]) == (2.0, 0.5, "silent")
     assert fault.active(2.2) and not fault.active(1.9) and not fault.active(2.5)
     assert parse_fault("radio-loss", now_s=7.0).values["percent"] == 20.0
-    assert parse_fault("link-cut", now_s=7.0).active(1e6)
+    assert parse_fault("link-loss", now_s=7.0).active(1e6)
     for spec, message in [
         ("mocap-dropout:mode=dark", "mode must be one of"),
         ("mocap-jump:dq=1", "unknown key 'dq'"),
-        ("battery-sag:volts=-1", "volts must not be negative"),
+        ("battery-low:volts=-1", "volts must not be negative"),
         ("camera-freeze:ms", "is not key=value"),
         ("camera-freeze:ms=nan", "ms must be finite"),
     ]:

@@ -1,8 +1,10 @@
-"""Faults the stand-ins can inject: ``KIND[:key=value,...]``, e.g. ``mocap-dropout:at=5,ms=500``.
+"""Faults to inject: ``KIND[:key=value,...]``, e.g. ``mocap-dropout:at=5,ms=500``.
 
-Every fault takes ``at`` (seconds of simulated time from the start; a fault injected
-while running starts at once) and ``ms`` (how long it lasts; without it, until the
-end). The other keys are the kind's own.
+The in-process sim (``sim.fly --fault``) and the ``sim.sitl`` stand-ins take the same
+specs; the perception worker (``flight.perception_worker --fault``) takes the policy
+faults. Every fault takes ``at`` (seconds of simulated time from the start; a fault
+injected while running starts at once) and ``ms`` (how long it lasts; without it, until
+the end). The other keys are the kind's own.
 """
 
 from __future__ import annotations
@@ -28,10 +30,22 @@ FAULTS: dict[str, tuple[str, dict[str, float | str | None], str]] = {
         {"percent": 20.0},
         "that share of setpoint, pose and log packets is lost",
     ),
-    "link-cut": ("radio", {}, "no packet gets through either way"),
-    "battery-sag": ("vehicle", {"volts": 0.5}, "the battery voltage drops by volts"),
+    "link-loss": ("radio", {}, "no packet gets through either way"),
+    "battery-low": ("vehicle", {"volts": 0.5}, "the battery voltage drops by volts"),
+    "policy-nan": ("policy", {}, "the network answers a non-finite waypoint"),
+    "policy-timeout": ("policy", {}, "the network does not answer"),
 }
-"""Kind: (which stand-in applies it, its own keys with defaults, what it does)."""
+"""Kind: (which part applies it, its own keys with defaults, what it does)."""
+IN_PROCESS_FAULTS = (
+    "mocap-dropout",
+    "mocap-jump",
+    "camera-freeze",
+    "policy-nan",
+    "policy-timeout",
+    "battery-low",
+    "link-loss",
+)
+"""The kinds the in-process sim injects (``sim.fly --fault``)."""
 MODES = ("occluded", "silent")
 
 

@@ -1,0 +1,300 @@
+"""``python -m tools.fault_table``: each fault on seeded episodes; the table of fault by outcome.
+
+In process (default) each episode is flown by ``sim.fly``'s loop with one fault; with
+``--sitl`` each is a ``python -m flight.fly`` flight through ``python -m sim.sitl`` (the
+lab scene), the fault injected on the stand-ins through their control socket (the policy
+faults in a perception worker started with ``--fault``). Every flight is recorded; an
+episode passes when it ends ``landed`` or ``holding``, without a collision, inside the
+geofence, and its flight log holds the fault and the failsafe action. Episodes append to
+``PATH.episodes.jsonl`` as they finish, so a run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from flightlog.reader import read_log
+from flightlog.summary import events
+from sim.episodes import Episode, draw_episodes
+from sim.faults import FAULTS, parse_fault
+from sim.profile import DEFAULT_PROFILE, load_sim_profile
+from sim.scene import load_scene, scene_names
+from tools.evaluate import fly_episode
+from tools.progress import ProgressBar
+
+FAULT_AT_S = 2.0
+"""Seconds into the navigation at which each fault starts."""
+TABLE_FAULTS = {
+    "mocap-dropout": "mocap-dropout",
+    "mocap-jump": "mocap-jump:dx=0.5",
+    "camera-freeze": "camera-freeze",
+    "policy-nan": "policy-nan",
+    "policy-timeout": "policy-timeout",
+    "battery-low": "battery-low:volts=1.0",
+    "link-loss": "link-loss:ms=800",
+}
+"""The table's faults: on from ``FAULT_AT_S`` to the end (the link comes back after 0.8 s)."""
+SITL_PROFILE = Path("configs/sitl.yaml")
+SITL_WORKER_ENDPOINT = "tcp://127.0.0.1:19880"
+SITL_CONTROL = "tcp://127.0.0.1:19871"
+SITL_FLIGHT_TIMEOUT_S = 120.0
+
+
+def spec_at(spec: str, at_s: float) -> str:
+    """``spec`` starting at ``at_s``."""
+    return f"{spec}{',' if ':' in spec else ':'}at={at_s}"
+
+
+def judge(record: dict[str, Any]) -> dict[str, Any]:
+    """The record with ``passed``: landed or holding, no collision, inside the fence, and
+    the fault and a failsafe action in the flight log."""
+    passed = (
+        record["outcome"] in ("landed", "holding")
+        and not record["collided"]
+        and bool(record["inside_fence"])
+        and record["fault_logged"]
+        and record["failsafe_logged"]
+    )
+    return {**record, "passed": passed}
+
+
+def logged_kinds(log_path: Path) -> set[str]:
+    """The event kinds in a flight log."""
+    return {str(event["kind"]) for event in events(read_log(log_path))}
+
+
+def fly_in_process(
+    kind: str, episode: Episode, policy: str, model: Path | None, log_dir: Path
+) -> dict[str, Any]:
+    """One in-process episode with the fault ``kind`` from ``FAULT_AT_S``."""
+    profile = load_sim_profile(DEFAULT_PROFILE)
+    fault = parse_fault(spec_at(TABLE_FAULTS[kind], FAULT_AT_S))
+    log_path = log_dir / kind
+    record = fly_episode(
+        profile, load_scene(episode.scene), episode, policy, model, log_path, faults=[fault]
+    )
+    mcap = log_path / f"{episode.scene}-{episode.seed}-{episode.index:04d}.mcap"
+    kinds = logged_kinds(mcap)
+    return {
+        "fault": kind,
+        "scene": episode.scene,
+        "index": episode.index,
+        "outcome": record["outcome"],
+        "collided": record["collided"],
+        "inside_fence": record["inside_fence"],
+        "time_s": record["time_s"],
+        "fault_logged": "fault" in kinds,
+        "failsafe_logged": "failsafe" in kinds,
+        "log": str(mcap),
+    }
+
+
+def fly_through_sitl(
+    kind: str, episode: Episode, policy_model: Path | None, log_dir: Path, work_dir: Path
+) -> dict[str, Any]:
+    """One ``flight.fly`` flight through a running ``sim.sitl`` with the fault ``kind``."""
+    from sim.sitl.bus import ControlClient
+
+    control = ControlClient(SITL_CONTROL)
+    control.request("reset", start_m=list(episode.start_m[:2]), yaw_rad=episode.start_yaw_rad)
+    time.sleep(1.0)  # mocap and the estimator settle on the new start
+    config, worker = SITL_PROFILE, None
+    spec = TABLE_FAULTS[kind]
+    if FAULTS[spec.partition(":")[0]][0] == "policy":
+        worker = _start_worker(spec, policy_model, work_dir)
+        config = work_dir / "sitl-remote-worker.yaml"
+    log_path = log_dir / kind / f"{episode.scene}-{episode.seed}-{episode.index:04d}.mcap"
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    out = work_dir / "flight.json"
+    out.unlink(missing_ok=True)
+    goal = [str(v) for v in episode.goal_m]
+    command = [sys.executable, "-m", "flight.fly", "--config", str(config), "--goal", *goal]
+    command += ["--json", str(out), "--log", str(log_path)]
+    if policy_model is not None:
+        command += ["--model", str(policy_model)]
+    lines: list[str] = []
+    try:
+        flight = subprocess.Popen(
+            command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
+        navigating = threading.Event()
+        threading.Thread(target=_read_lines, args=(flight, lines, navigating), daemon=True).start()
+        if not navigating.wait(SITL_FLIGHT_TIMEOUT_S):
+            flight.kill()
+            raise RuntimeError("flight.fly did not start navigating:\n" + "".join(lines[-30:]))
+        if worker is None:
+            time.sleep(FAULT_AT_S)
+            control.request("fault", spec=spec)
+        flight.wait(SITL_FLIGHT_TIMEOUT_S)
+    finally:
+        if worker is not None:
+            worker.terminate()
+            worker.wait(10.0)
+    if not out.exists():
+        raise RuntimeError("flight.fly wrote no outcome:\n" + "".join(lines[-30:]))
+    record = json.loads(out.read_text())
+    status = control.request("status")
+    kinds = logged_kinds(log_path)
+    return {
+        "fault": kind,
+        "scene": episode.scene,
+        "index": episode.index,
+        "outcome": record["outcome"],
+        "collided": bool(status["collided"]),
+        "inside_fence": record["inside_fence"],
+        "time_s": record["time_s"],
+        "fault_logged": "fault" in kinds or kind.startswith("policy-"),
+        "failsafe_logged": "failsafe" in kinds,
+        "motors_off": not status["motors_running"],
+        "log": str(log_path),
+    }
+
+
+def _read_lines(process: subprocess.Popen[str], lines: list[str], navigating: threading.Event):
+    assert process.stdout is not None
+    for line in process.stdout:
+        lines.append(line)
+        if line.startswith("navigating"):
+            navigating.set()
+
+
+def _start_worker(spec: str, model: Path | None, work_dir: Path) -> subprocess.Popen[str]:
+    """A perception worker with the policy fault from ``FAULT_AT_S``, and a copy of the
+    SITL profile pointed at it."""
+    profile = yaml.safe_load(SITL_PROFILE.read_text())
+    profile["perception"]["endpoint"] = SITL_WORKER_ENDPOINT
+    (work_dir / "sitl-remote-worker.yaml").write_text(yaml.safe_dump(profile))
+    command = [sys.executable, "-m", "flight.perception_worker", "--bind", SITL_WORKER_ENDPOINT]
+    command += ["--fault", spec_at(spec, FAULT_AT_S)]
+    if model is not None:
+        command += ["--model", str(model)]
+    worker = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+    assert worker.stdout is not None
+    if "ready" not in worker.stdout.readline():
+        raise RuntimeError("the perception worker did not start")
+    return worker
+
+
+def table(records: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Fault by outcome: counts per fault."""
+    rows: dict[str, dict[str, Any]] = {}
+    for kind in TABLE_FAULTS:
+        mine = [r for r in records if r["fault"] == kind]
+        outcomes = sorted({r["outcome"] for r in mine})
+        rows[kind] = {
+            "episodes": len(mine),
+            **{f"outcome_{o}": sum(r["outcome"] == o for r in mine) for o in outcomes},
+            "collided": sum(bool(r["collided"]) for r in mine),
+            "outside_fence": sum(not r["inside_fence"] for r in mine),
+            "failsafe_logged": sum(bool(r["failsafe_logged"]) for r in mine),
+            "passed": sum(bool(r["passed"]) for r in mine),
+        }
+    return rows
+
+
+def format_rows(rows: dict[str, dict[str, Any]]) -> str:
+    """The table as text."""
+    header = f"{'fault':<16}{'n':>4}{'landed':>8}{'holding':>9}{'other':>7}{'collided':>10}"
+    header += f"{'outside':>9}{'logged':>8}{'passed':>8}"
+    lines = [header, "-" * len(header)]
+    for kind, row in rows.items():
+        landed, holding = row.get("outcome_landed", 0), row.get("outcome_holding", 0)
+        other = row["episodes"] - landed - holding
+        lines.append(
+            f"{kind:<16}{row['episodes']:>4}{landed:>8}{holding:>9}{other:>7}{row['collided']:>10}"
+            f"{row['outside_fence']:>9}{row['failsafe_logged']:>8}{row['passed']:>8}"
+        )
+    return "\n".join(lines)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="python -m tools.fault_table",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--episodes", type=int, default=10, help="episodes per fault")
+    parser.add_argument("--scenes", default="train", help="scene set or name (in process)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--policy", default="learned", choices=("learned", "expert", "direct"))
+    parser.add_argument("--model", type=Path, help="model file (default: the shipped one)")
+    parser.add_argument("--sitl", action="store_true", help="fly flight.fly through sim.sitl")
+    parser.add_argument(
+        "--json", type=Path, default=Path("reports/faults.json"), help="report (merged by mode)"
+    )
+    parser.add_argument("--log-dir", type=Path, default=Path("runs/faults"), help="flight logs")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Fly the table; exit 0 if every episode passed, 1 if not, 2 on bad input."""
+    args = parse_args(argv)
+    if args.episodes < 1:
+        print("error: --episodes must be at least 1", file=sys.stderr)
+        return 2
+    if args.sitl and args.policy != "learned":
+        print("error: --sitl flies flight.fly, whose policy is the learned one", file=sys.stderr)
+        return 2
+    mode = "sitl" if args.sitl else "in_process"
+    scenes = ["lab"] if args.sitl else scene_names(args.scenes)
+    episodes = draw_episodes(load_sim_profile(DEFAULT_PROFILE), scenes, args.episodes, args.seed)
+    sink = args.json.with_name(f"{args.json.stem}-{mode}.episodes.jsonl")
+    sink.parent.mkdir(parents=True, exist_ok=True)
+    done = [json.loads(line) for line in sink.read_text().splitlines()] if sink.exists() else []
+    seen = {(r["fault"], r["scene"], r["index"]) for r in done}
+    todo = [(k, e) for k in TABLE_FAULTS for e in episodes if (k, e.scene, e.index) not in seen]
+    bar = ProgressBar("flights", len(TABLE_FAULTS) * len(episodes), done=len(done))
+    records = list(done)
+    log_dir = args.log_dir / mode
+    with tempfile.TemporaryDirectory() as work, sink.open("a") as out:
+        sitl = _start_sitl(Path(work)) if args.sitl and todo else None
+        try:
+            for kind, episode in todo:
+                if sitl is None:
+                    raw = fly_in_process(kind, episode, args.policy, args.model, log_dir)
+                else:
+                    raw = fly_through_sitl(kind, episode, args.model, log_dir, Path(work))
+                record = judge(raw)
+                out.write(json.dumps(record) + "\n")
+                out.flush()
+                records.append(record)
+                bar.advance(extra=f"{kind} {record['outcome']}")
+        finally:
+            if sitl is not None:
+                sitl.stop()
+    bar.close()
+    rows = table(records)
+    print(format_rows(rows))
+    report = json.loads(args.json.read_text()) if args.json.exists() else {}
+    report[mode] = {
+        "policy": args.policy,
+        "scenes": scenes,
+        "seed": args.seed,
+        "fault_at_s": FAULT_AT_S,
+        "faults": TABLE_FAULTS,
+        "table": rows,
+    }
+    args.json.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"report written to {args.json}")
+    return 0 if all(r["passed"] for r in records) else 1
+
+
+def _start_sitl(work_dir: Path) -> Any:
+    from sim.sitl.launch import SitlProcess
+
+    return SitlProcess(work_dir / "sitl.log", "--scene", "lab")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
