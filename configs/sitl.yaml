@@ -17,9 +17,10 @@ camera:
   width_px: 128
   height_px: 128
   horizontal_fov_deg: 90.0
-geofence:                          # the lab scene (sim.sitl's default), 0.3 m inside its walls
-  min_m: [-1.2, -1.7, 0.0]
-  max_m: [4.2, 2.7, 2.3]
+geofence:                          # the lab scene (sim.sitl's default), 0.1 m inside its walls
+  min_m: [-1.35, -1.85, 0.0]         # and ceiling, as in-process flights in it are fenced
+  max_m: [4.35, 2.85, 2.5]
+  margin_m: 0.1
 vehicle:
   controller: mellinger
   trajectory: stream

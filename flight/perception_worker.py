@@ -44,7 +44,8 @@ def serve(bind: str, model_path: Path | None, faults: Sequence[Fault] = ()) -> N
     ``faults`` (``policy-nan``, ``policy-timeout``; ``at`` counts from the first waypoint
     asked for) rehearse a failing network: a NaN waypoint, or an answer that comes too
     late for any client timeout."""
-    from perception.model import SHIPPED_MODEL, file_sha256, load_model
+    from perception.files import SHIPPED_MODEL, file_sha256
+    from perception.model import load_model
     from perception.policy import LearnedPolicy
 
     path = Path(model_path or SHIPPED_MODEL)

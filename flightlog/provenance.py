@@ -39,7 +39,7 @@ def flight_metadata(
     if seed is not None:
         metadata["seed"] = str(seed)
     if policy == "learned":
-        from perception.model import SHIPPED_MODEL, file_sha256
+        from perception.files import SHIPPED_MODEL, file_sha256
 
         model_path = Path(model or SHIPPED_MODEL)
         metadata.update(model=str(model_path), model_sha256=file_sha256(model_path))

@@ -8,7 +8,6 @@ shape and weights, and free-form metadata (data manifest, training run).
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -21,7 +20,6 @@ from perception.network import DecoderConfig, WaypointDecoder, state_vector
 from perception.torchfile import read_torch_file
 
 MODEL_FORMAT = 1
-SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "learned.pt"
 
 
 class WaypointModel:
@@ -113,8 +111,3 @@ def load_model(path: Path, encoder_checkpoint: Path | None = None) -> WaypointMo
     except (KeyError, TypeError, RuntimeError) as error:
         raise ValueError(f"model file {path} is incomplete or mismatched: {error}") from error
     return WaypointModel(kind, encoder, decoder, checkpoint, data.get("metadata"))
-
-
-def file_sha256(path: Path) -> str:
-    """Hex SHA-256 of a file's bytes (model identity in reports and logs)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

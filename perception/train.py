@@ -28,7 +28,8 @@ import torch
 
 from perception.dataset import Samples, flight_files, load_samples, read_manifest
 from perception.encoders import DEFAULT_ENCODER, ENCODER_KINDS, Encoder, load_encoder, to_input
-from perception.model import WaypointModel, file_sha256
+from perception.files import file_sha256
+from perception.model import WaypointModel
 from perception.network import (
     DEFAULT_DECODER,
     DecoderConfig,

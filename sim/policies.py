@@ -38,7 +38,8 @@ def make_sim_policy(
             navigation.end_condition,
         )
     if name == "learned":
-        from perception.model import SHIPPED_MODEL, load_model
+        from perception.files import SHIPPED_MODEL
+        from perception.model import load_model
         from perception.policy import LearnedPolicy
 
         return LearnedPolicy(load_model(model or SHIPPED_MODEL))

@@ -43,7 +43,8 @@ def run() -> dict[str, float]:
     import torch
 
     from perception.encoders import to_input
-    from perception.model import SHIPPED_MODEL, load_model
+    from perception.files import SHIPPED_MODEL
+    from perception.model import load_model
     from perception.network import state_vector
     from perception.policy import LearnedPolicy
     from perception.taskonomy import TaskonomyEncoder

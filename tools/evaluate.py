@@ -154,7 +154,7 @@ def evaluate(
     report = summarise(policy_name, records)
     report["elapsed_s"] = round(time.monotonic() - started_s, 1)  # this run (resumed: its part)
     if identity["model_sha256"] is not None:
-        from perception.model import SHIPPED_MODEL
+        from perception.files import SHIPPED_MODEL
 
         report["model"] = str(model or SHIPPED_MODEL)
         report["model_sha256"] = identity["model_sha256"]
@@ -165,7 +165,7 @@ def _model_sha256(policy_name: str, model: Path | None) -> str | None:
     """The SHA-256 of the learned policy's model file (None for other policies)."""
     if policy_name != "learned":
         return None
-    from perception.model import SHIPPED_MODEL, file_sha256
+    from perception.files import SHIPPED_MODEL, file_sha256
 
     path = model or SHIPPED_MODEL
     if not path.is_file():

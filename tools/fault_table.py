@@ -49,6 +49,7 @@ SITL_PROFILE = Path("configs/sitl.yaml")
 SITL_WORKER_ENDPOINT = "tcp://127.0.0.1:19880"
 SITL_CONTROL = "tcp://127.0.0.1:19871"
 SITL_FLIGHT_TIMEOUT_S = 120.0
+SITL_WARM_UP_S = 5.0  # the stand-ins settle after their ready line
 
 
 def spec_at(spec: str, at_s: float) -> str:
@@ -130,9 +131,11 @@ def fly_through_sitl(
         )
         navigating = threading.Event()
         threading.Thread(target=_read_lines, args=(flight, lines, navigating), daemon=True).start()
-        if not navigating.wait(SITL_FLIGHT_TIMEOUT_S):
-            flight.kill()
-            raise RuntimeError("flight.fly did not start navigating:\n" + "".join(lines[-30:]))
+        deadline_s = time.monotonic() + SITL_FLIGHT_TIMEOUT_S
+        while not navigating.wait(0.1):
+            if flight.poll() is not None or time.monotonic() > deadline_s:
+                flight.kill()
+                raise RuntimeError("flight.fly did not navigate:\n" + "".join(lines[-30:]))
         if worker is None:
             time.sleep(FAULT_AT_S)
             control.request("fault", spec=spec)
@@ -293,7 +296,9 @@ def main(argv: list[str] | None = None) -> int:
 def _start_sitl(work_dir: Path) -> Any:
     from sim.sitl.launch import SitlProcess
 
-    return SitlProcess(work_dir / "sitl.log", "--scene", "lab")
+    sitl = SitlProcess(work_dir / "sitl.log", "--scene", "lab")
+    time.sleep(SITL_WARM_UP_S)
+    return sitl
 
 
 if __name__ == "__main__":

@@ -34,7 +34,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def model_check(path: Path | None) -> CheckResult:
     """The model file loads (the shipped one when ``path`` is None)."""
-    from perception.model import SHIPPED_MODEL, file_sha256, load_model
+    from perception.files import SHIPPED_MODEL, file_sha256
+    from perception.model import load_model
 
     path = Path(path or SHIPPED_MODEL)
     try:

@@ -41,7 +41,8 @@ def rerun_perception(log: FlightLog, model: Path | None = None) -> dict[str, Any
     The per-step difference is the largest of the position differences (m) and the
     wrapped yaw difference (rad).
     """
-    from perception.model import SHIPPED_MODEL, file_sha256, load_model
+    from perception.files import SHIPPED_MODEL, file_sha256
+    from perception.model import load_model
     from perception.policy import LearnedPolicy
 
     recorded = log.metadata.get("model")

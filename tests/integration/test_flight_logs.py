@@ -113,7 +113,8 @@ def test_replay_json_and_rerun_perception_reproduce_the_flight(
 def test_rerun_perception_with_another_model_reports_its_differences(
     flown: tuple[Path, dict], tmp_path: Path
 ) -> None:
-    from perception.model import SHIPPED_MODEL, load_model
+    from perception.files import SHIPPED_MODEL
+    from perception.model import load_model
 
     model = load_model(SHIPPED_MODEL)
     with __import__("torch").no_grad():

@@ -10,10 +10,10 @@ from cflib.utils.encoding import compress_quaternion as cflib_compress
 
 from flight.types import VehicleState
 from planning.polynomial import Piece
+from sim.faults import FaultError, parse_fault
 from sim.sitl.battery import Battery
 from sim.sitl.crtp import Packet, compress_quaternion, decompress_quaternion
 from sim.sitl.estimator import ExternalPoseEstimator
-from sim.faults import FaultError, parse_fault
 from sim.sitl.firmware import _reversed, _scaled
 from sim.sitl.toc import LOG_TOC, PARAM_TOC
 

@@ -1,0 +1,13 @@
+"""The shipped model's path and file hashes, without importing torch (flight logs need them)."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "learned.pt"
+
+
+def file_sha256(path: Path) -> str:
+    """Hex SHA-256 of a file's bytes (model identity in reports and logs)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
