@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from flightlog.reader import read_log
@@ -45,10 +46,22 @@ TABLE_FAULTS = {
     "link-loss": "link-loss:ms=800",
 }
 """The table's faults: on from ``FAULT_AT_S`` to the end (the link comes back after 0.8 s)."""
+DETECTED_AS = {
+    "mocap-dropout": "mocap-lost",
+    "mocap-jump": "mocap-jump",
+    "camera-freeze": "camera-stalled",
+    "policy-nan": "perception",
+    "policy-timeout": "perception",
+    "battery-low": "battery-low",
+    "link-loss": "link-lost",
+}
+"""The monitor's event for each fault, which its flight log must hold."""
 SITL_PROFILE = Path("configs/sitl.yaml")
 SITL_WORKER_ENDPOINT = "tcp://127.0.0.1:19880"
 SITL_CONTROL = "tcp://127.0.0.1:19871"
 SITL_FLIGHT_TIMEOUT_S = 120.0
+SITL_GOAL_M = np.array([2.0, 1.0, 1.0])
+SITL_GOAL_SPREAD_M = 0.3
 SITL_WARM_UP_S = 5.0  # the stand-ins settle after their ready line
 
 
@@ -59,12 +72,12 @@ def spec_at(spec: str, at_s: float) -> str:
 
 def judge(record: dict[str, Any]) -> dict[str, Any]:
     """The record with ``passed``: landed or holding, no collision, inside the fence, and
-    the fault and a failsafe action in the flight log."""
+    the monitor's detection and its failsafe action in the flight log."""
     passed = (
         record["outcome"] in ("landed", "holding")
         and not record["collided"]
         and bool(record["inside_fence"])
-        and record["fault_logged"]
+        and record["detected"]
         and record["failsafe_logged"]
     )
     return {**record, "passed": passed}
@@ -96,9 +109,26 @@ def fly_in_process(
         "inside_fence": record["inside_fence"],
         "time_s": record["time_s"],
         "fault_logged": "fault" in kinds,
+        "detected": DETECTED_AS[kind] in kinds,
         "failsafe_logged": "failsafe" in kinds,
         "log": str(mcap),
     }
+
+
+def sitl_episodes(count: int, seed: int) -> list[Episode]:
+    """The rehearsal flight of the README (from sim.sitl's start, the origin, to 2 1 1 in
+    the lab) with its goal moved up to 0.3 m on each axis, seeded."""
+    rng = np.random.default_rng(seed)
+    goals = SITL_GOAL_M + rng.uniform(-SITL_GOAL_SPREAD_M, SITL_GOAL_SPREAD_M, (count, 3))
+    return [
+        Episode("lab", seed, index, "rehearsal", (0.0, 0.0, 0.0), 0.0, _xyz(goal), 0.0)
+        for index, goal in enumerate(goals)
+    ]
+
+
+def _xyz(point: np.ndarray) -> tuple[float, float, float]:
+    x, y, z = (round(float(v), 3) for v in point)
+    return x, y, z
 
 
 def fly_through_sitl(
@@ -108,8 +138,8 @@ def fly_through_sitl(
     from sim.sitl.bus import ControlClient
 
     control = ControlClient(SITL_CONTROL)
-    control.request("reset", start_m=list(episode.start_m[:2]), yaw_rad=episode.start_yaw_rad)
-    time.sleep(1.0)  # mocap and the estimator settle on the new start
+    control.request("reset")
+    time.sleep(1.0)  # mocap and the estimator settle
     config, worker = SITL_PROFILE, None
     spec = TABLE_FAULTS[kind]
     if FAULTS[spec.partition(":")[0]][0] == "policy":
@@ -157,7 +187,7 @@ def fly_through_sitl(
         "collided": bool(status["collided"]),
         "inside_fence": record["inside_fence"],
         "time_s": record["time_s"],
-        "fault_logged": "fault" in kinds or kind.startswith("policy-"),
+        "detected": DETECTED_AS[kind] in kinds,
         "failsafe_logged": "failsafe" in kinds,
         "motors_off": not status["motors_running"],
         "log": str(log_path),
@@ -200,7 +230,7 @@ def table(records: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
             **{f"outcome_{o}": sum(r["outcome"] == o for r in mine) for o in outcomes},
             "collided": sum(bool(r["collided"]) for r in mine),
             "outside_fence": sum(not r["inside_fence"] for r in mine),
-            "failsafe_logged": sum(bool(r["failsafe_logged"]) for r in mine),
+            "logged": sum(bool(r["detected"] and r["failsafe_logged"]) for r in mine),
             "passed": sum(bool(r["passed"]) for r in mine),
         }
     return rows
@@ -216,7 +246,7 @@ def format_rows(rows: dict[str, dict[str, Any]]) -> str:
         other = row["episodes"] - landed - holding
         lines.append(
             f"{kind:<16}{row['episodes']:>4}{landed:>8}{holding:>9}{other:>7}{row['collided']:>10}"
-            f"{row['outside_fence']:>9}{row['failsafe_logged']:>8}{row['passed']:>8}"
+            f"{row['outside_fence']:>9}{row['logged']:>8}{row['passed']:>8}"
         )
     return "\n".join(lines)
 
@@ -251,7 +281,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     mode = "sitl" if args.sitl else "in_process"
     scenes = ["lab"] if args.sitl else scene_names(args.scenes)
-    episodes = draw_episodes(load_sim_profile(DEFAULT_PROFILE), scenes, args.episodes, args.seed)
+    if args.sitl:
+        episodes = sitl_episodes(args.episodes, args.seed)
+    else:
+        episodes = draw_episodes(
+            load_sim_profile(DEFAULT_PROFILE), scenes, args.episodes, args.seed
+        )
     sink = args.json.with_name(f"{args.json.stem}-{mode}.episodes.jsonl")
     sink.parent.mkdir(parents=True, exist_ok=True)
     done = [json.loads(line) for line in sink.read_text().splitlines()] if sink.exists() else []

@@ -4,8 +4,8 @@ The simulator process publishes the vehicle's true state (topic ``truth``) and t
 faults and settings for the other stand-ins (``fault``, ``camera``); it answers
 requests on a REP socket (:class:`ControlClient`): ``status``, ``link-stats`` (the
 setpoint stream and the mocap forwarding as they arrived), ``fault``,
-``camera-format``, ``reboot``, ``reset`` (back on the floor at the start, or at
-``start_m`` [x, y] and ``yaw_rad`` if given, rebooted, no faults)
+``camera-format``, ``reboot``, ``reset`` (back on the floor at the start, rebooted,
+no faults)
 and ``shutdown``.
 """
 

@@ -176,9 +176,6 @@ class SitlWorld:
             return {"rebooted": True}
         if command == "reset":
             with self._lock:
-                if "start_m" in request:
-                    x, y = (float(v) for v in request["start_m"])
-                    self._start = ([x, y, self._start[0][2]], float(request.get("yaw_rad", 0.0)))
                 self._place_at_start()
                 self.firmware.reboot()
                 self.collided = False
