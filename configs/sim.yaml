@@ -18,7 +18,7 @@ navigation:
   timeout_s: 30.0
   after_arrival: hover
   hover_after_s: 1.0
-  land_duration_s: 3.0
+  landing_speed_mps: 0.2 # mean descent speed of every landing
   segment_end: rest      # rest (safe stop at every waypoint) or free
   limits:
     max_speed_mps: 1.0

@@ -169,7 +169,8 @@ class FlightMonitor:
             self._update(self._cases["geofence"], now_s, breach, detail)
         if probes is None:
             return self._verdict(now_s, None)
-        self._update(self._cases["mocap_lost"], now_s, *self._mocap_status(now_s, state, probes))
+        lost, detail, since_s = self._mocap_status(now_s, state, probes)
+        self._update(self._cases["mocap_lost"], now_s, lost, detail, since_s)
         camera_age_s = probes.camera_age_s(now_s)
         self._update(
             self._cases["camera_stalled"],
@@ -189,11 +190,12 @@ class FlightMonitor:
 
     def _mocap_status(
         self, now_s: float, state: VehicleState, probes: HealthProbes
-    ) -> tuple[bool, str]:
+    ) -> tuple[bool, str, float | None]:
+        """Whether mocap is lost, why, and since when (None: now)."""
         pose = probes.mocap_pose()
         last, self._last_pose = self._last_pose, pose
         if pose is None:
-            return True, "no pose of the rigid body"
+            return True, "no pose of the rigid body", None
         if last is not None and pose.stamp_s > last.stamp_s and not self._mocap_jumped:
             expected = last.position_m + state.velocity_mps * (pose.stamp_s - last.stamp_s)
             jump_m = float(np.linalg.norm(pose.position_m - expected))
@@ -201,9 +203,10 @@ class FlightMonitor:
                 self._mocap_jumped = True
                 self._events.event(now_s, "mocap-jump", f"the pose jumped {jump_m:.2f} m", "error")
         if self._mocap_jumped:
-            return True, "the pose jumped: mocap is not trusted"
+            return True, "the pose jumped: mocap is not trusted", None
         age_s = now_s - pose.stamp_s
-        return age_s > self._config.mocap_lost.after_s, f"no new pose for {age_s:.2f} s"
+        stale = age_s > self._config.mocap_lost.after_s
+        return stale, f"no new pose for {age_s:.2f} s", pose.stamp_s
 
     def _link_verdict(self, now_s: float, probes: HealthProbes) -> str | None:
         """The link case acts when the link is back (nothing sent arrives before)."""

@@ -34,6 +34,7 @@ failsafe held it hovering when the time ran out."""
 TIMING_WINDOW_S = 1.0  # the observer gets the loop's timing this often (flight clock)
 LANDING_SETTLE_S = 0.5  # wait after a landing's planned end before stopping the motors
 FAILSAFE_DEFAULTS = FailsafeConfig()
+MIN_LANDING_S = 1.0
 
 # A check run every tick; it returns an outcome that ends the flight, or None.
 EpisodeCheck = Callable[[float, VehicleState], Outcome | None]
@@ -50,7 +51,8 @@ class NavigationConfig:
         timeout_s: flight time after which the episode ends as a timeout.
         after_arrival: what the vehicle does once it has arrived: hover or land.
         hover_after_s: how long to hold the goal after arrival when hovering.
-        land_duration_s: duration of the landing after arrival when landing.
+        landing_speed_mps: mean descent speed of a landing (after arrival, or by a
+            failsafe); slow enough that meeting a table top on the way down is a touchdown.
         limits: speed, acceleration and yaw-rate limits for the planned segments.
         view_cone: the camera frustum waypoints are clipped into.
         segment_end: how each segment ends at its waypoint: ``rest`` (the firmware's
@@ -67,7 +69,7 @@ class NavigationConfig:
     timeout_s: float = 30.0
     after_arrival: Literal["hover", "land"] = "hover"
     hover_after_s: float = 1.0
-    land_duration_s: float = 3.0
+    landing_speed_mps: float = 0.2
     segment_end: Literal["rest", "free"] = "rest"
 
     @property
@@ -76,7 +78,13 @@ class NavigationConfig:
         return EndCondition(self.segment_end)
 
     def __post_init__(self) -> None:
-        for name in ("setpoint_rate_hz", "replan_period_s", "goal_tolerance_m", "timeout_s"):
+        for name in (
+            "setpoint_rate_hz",
+            "replan_period_s",
+            "goal_tolerance_m",
+            "timeout_s",
+            "landing_speed_mps",
+        ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
 
@@ -309,6 +317,7 @@ class NavigationLoop:
         if outcome == "reached":
             self._after_arrival(goal, quat_to_yaw(state.quat_xyzw), track)
         elif outcome == "landed":
+            self._stop_moving(plan.sample(track[-1][0] - plan_start_s), track)
             self.land(track)
         return FlightResult(
             outcome=outcome,
@@ -462,10 +471,22 @@ class NavigationLoop:
         duration_s = segment_duration_s(start, target, limits, EndCondition.REST)
         return plan_segment(start, target, duration_s, EndCondition.REST)
 
+    def _stop_moving(self, start: FlatState, track: list[list[float]]) -> None:
+        """Brake to rest from ``start`` on the plan (a failsafe landing stops, then lands)."""
+        brake = self._hand_over(self._brake(start))
+        pacer = Pacer(self._clock, self._config.setpoint_rate_hz)
+        begin_s = self._clock.now_s()
+        while (now_s := pacer.next_tick()) < begin_s + brake.duration_s:
+            setpoint = setpoint_from_flat(brake.sample(now_s - begin_s))
+            if self._plan_sink is None:
+                self._vehicle.send_setpoint(setpoint)
+            self._track_tick(now_s, track, setpoint)
+
     def land(self, track: list[list[float]] | None = None) -> None:
         """Land where the vehicle is and stop the motors once down; the states on the way
         are appended to ``track`` and shown to the observer."""
-        duration_s = self._config.land_duration_s
+        height_m = float(self._vehicle.state().position_m[2])
+        duration_s = max(MIN_LANDING_S, height_m / self._config.landing_speed_mps)
         self._vehicle.land(duration_s)
         pacer = Pacer(self._clock, self._config.setpoint_rate_hz)
         end_s = self._clock.now_s() + duration_s + LANDING_SETTLE_S

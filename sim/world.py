@@ -18,9 +18,11 @@ from sim.vehicle_params import load_vehicle
 
 CLEARANCE_HORIZON_M = 50.0
 TOUCHDOWN_SPEED_MPS = 0.5
-"""Coming to rest on a surface slower than this in a commanded landing is no collision."""
-SUPPORT_NORMAL_Z = 0.7
-"""A contact whose normal points up at least this much holds the vehicle from below."""
+"""In a commanded landing, meeting a surface below slower than this, down and sideways
+each, is a touchdown, not a collision (and so is staying on that body afterwards, as
+when it slides off a table's edge; a fall from there to another body is judged anew)."""
+SUPPORT_NORMAL_Z = 0.5
+"""A contact whose normal is within 60 degrees of up holds the vehicle from below."""
 
 
 class StartBlockedError(ValueError):
@@ -60,6 +62,7 @@ class SimWorld:
             raise StartBlockedError(f"start {start.tolist()} is inside an obstacle of {scene.name}")
         self.physics.commander.set_setpoint(FullStateSetpoint.hover(start, start_yaw_rad), 0.0)
         self.collided = False
+        self._landed_on: set[int] = set()
         self.min_clearance_m: float | None = clearance_m
         self.clock = LockstepClock(self.physics, self._detect_collision, real_time=gui or real_time)
         self.vehicle = SimVehicle(self.physics, armed=True)
@@ -92,9 +95,13 @@ class SimWorld:
         if not contacts:
             return
         if self.vehicle.landing:
-            speed_mps = float(np.linalg.norm(self.physics.state().velocity_mps))
-            from_below = all(contact[7][2] >= SUPPORT_NORMAL_Z for contact in contacts)
-            if from_below and speed_mps < TOUCHDOWN_SPEED_MPS:
+            fresh = [contact for contact in contacts if contact[2] not in self._landed_on]
+            velocity = self.physics.state().velocity_mps
+            slow = max(-velocity[2], float(np.linalg.norm(velocity[:2]))) < TOUCHDOWN_SPEED_MPS
+            if all(contact[7][2] >= SUPPORT_NORMAL_Z for contact in fresh) and slow:
+                self._landed_on.update(contact[2] for contact in fresh)
+                return
+            if not fresh:
                 return
         self.collided = True
 
