@@ -39,6 +39,7 @@ from flight.camera import (
     VideoCaptureCamera,
 )
 from flight.camera_config import CameraConfig
+from flight.cli import ArgumentParser
 from flight.config import ConfigError
 from flight.crazyflie import CrazyflieError, CrazyflieVehicle
 from flight.events import EventLog
@@ -80,7 +81,7 @@ class StartError(RuntimeError):
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m flight.fly",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -328,8 +329,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--model {model}: no such file")
         if not profile.geofence.contains(list(goal)):
             raise ConfigError(
-                f"--goal {list(goal)} is outside the geofence {profile.geofence.min_m}.."
-                f"{profile.geofence.max_m} ({args.config})"
+                f"--goal {list(goal)} is outside the geofence, {profile.geofence.describe()} "
+                f"({args.config})"
             )
     except (ConfigError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -180,12 +180,14 @@ class PreflightLimits:
         mocap_min_rate_hz: the rigid body's frames must arrive at least this often.
         estimate_agreement_m: the onboard estimate must agree with mocap within this.
         max_tilt_deg: the vehicle must stand level within this.
+        min_link_quality: the share of radio packets acknowledged must be at least this.
     """
 
     battery_min_v: float = 3.8
     mocap_min_rate_hz: float = 90.0
     estimate_agreement_m: float = 0.05
     max_tilt_deg: float = 10.0
+    min_link_quality: float = 0.9
 
 
 @dataclass(frozen=True)

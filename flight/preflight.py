@@ -61,6 +61,12 @@ def run_checks(profile: FlightProfile, inputs: PreflightInputs) -> list[CheckRes
             f"{telemetry.battery_v:.2f} V (at least {limits.battery_min_v:.2f} V)",
         ),
         _check(
+            "link",
+            telemetry.link_quality >= limits.min_link_quality,
+            f"{telemetry.link_quality * 100:.0f} % of packets acknowledged "
+            f"(at least {limits.min_link_quality * 100:.0f} %)",
+        ),
+        _check(
             "supervisor",
             not (telemetry.locked or telemetry.tumbled),
             "locked or crashed (reboot it)"
@@ -94,15 +100,25 @@ def run_checks(profile: FlightProfile, inputs: PreflightInputs) -> list[CheckRes
             _check(
                 "start in fence",
                 fence.contains(pose.position_m.tolist()),
-                f"start {np.round(pose.position_m, 2).tolist()} in {fence.min_m}..{fence.max_m}",
+                f"start {np.round(pose.position_m, 2).tolist()} in {fence.describe()}",
             ),
         ]
+        hover = pose.position_m + np.array([0.0, 0.0, profile.vehicle.takeoff_height_m])
+        results.append(
+            _check(
+                "take-off in fence",
+                fence.contains_path(np.array([pose.position_m, hover]))
+                and fence.inside_margin(hover),
+                f"the take-off to {np.round(hover, 2).tolist()} stays "
+                f"{fence.margin_m} m inside {fence.describe()}",
+            )
+        )
     if inputs.goal_m is not None:
         results.append(
             _check(
                 "goal in fence",
                 fence.contains(list(inputs.goal_m)),
-                f"goal {list(inputs.goal_m)} in {fence.min_m}..{fence.max_m}",
+                f"goal {list(inputs.goal_m)} in {fence.describe()}",
             )
         )
     camera = profile.camera

@@ -100,10 +100,10 @@ class FaultyCamera:
         return self._frozen
 
     def age_s(self, now_s: float) -> float:
-        """Seconds since the last fresh frame (renders are fresh when asked for)."""
-        if self._faults.active("camera-freeze") is None:
-            return 0.0
-        return 0.0 if self._frozen is None else now_s - self._frozen.stamp_s
+        """Seconds since the last fresh frame: renders are fresh when asked for, and a
+        frozen camera's last fresh frame is from when the fault began."""
+        freeze = self._faults.active("camera-freeze")
+        return 0.0 if freeze is None else now_s - freeze.at_s
 
 
 class FaultyPolicy:

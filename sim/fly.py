@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flight.cli import ArgumentParser
 from flight.config import ConfigError
 from flightlog.provenance import flight_metadata
 from sim.episode import FlightLogRequest, run_episode
@@ -26,7 +27,7 @@ DEFAULT_GOAL_M = (2.0, 1.0, 1.0)
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Command-line arguments of ``sim.fly``."""
-    parser = argparse.ArgumentParser(prog="python -m sim.fly", description=__doc__)
+    parser = ArgumentParser(prog="python -m sim.fly", description=__doc__)
     xyz = ("X", "Y", "Z")
     parser.add_argument(
         "--start",

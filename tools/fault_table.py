@@ -5,8 +5,9 @@ In process (default) each episode is flown by ``sim.fly``'s loop with one fault;
 lab scene), the fault injected on the stand-ins through their control socket (the policy
 faults in a perception worker started with ``--fault``). Every flight is recorded; an
 episode passes when it ends ``landed`` or ``holding``, without a collision, inside the
-geofence, and its flight log holds the fault and the failsafe action. Episodes append to
-``PATH.episodes.jsonl`` as they finish, so a run resumes where it stopped.
+geofence, and its flight log holds the monitor's detection and its failsafe action.
+Episodes append to ``LOG_DIR/MODE.episodes.jsonl`` as they finish, so a run resumes where
+it stopped.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from flight.cli import ArgumentParser
 from flightlog.reader import read_log
 from flightlog.summary import events
 from sim.episodes import Episode, draw_episodes
@@ -252,7 +254,7 @@ def format_rows(rows: dict[str, dict[str, Any]]) -> str:
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m tools.fault_table",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -287,7 +289,7 @@ def main(argv: list[str] | None = None) -> int:
         episodes = draw_episodes(
             load_sim_profile(DEFAULT_PROFILE), scenes, args.episodes, args.seed
         )
-    sink = args.json.with_name(f"{args.json.stem}-{mode}.episodes.jsonl")
+    sink = args.log_dir / f"{mode}.episodes.jsonl"
     sink.parent.mkdir(parents=True, exist_ok=True)
     done = [json.loads(line) for line in sink.read_text().splitlines()] if sink.exists() else []
     seen = {(r["fault"], r["scene"], r["index"]) for r in done}

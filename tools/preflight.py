@@ -15,6 +15,7 @@ import math
 import sys
 from pathlib import Path
 
+from flight.cli import ArgumentParser
 from flight.config import ConfigError
 from flight.fly import DEFAULT_CONFIG, POLICIES, HardwareFlight, StartError
 from flight.hardware_profile import FlightProfile, load_flight_profile
@@ -22,7 +23,7 @@ from flight.preflight import CheckResult, format_table
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="python -m tools.preflight", description=__doc__)
+    parser = ArgumentParser(prog="python -m tools.preflight", description=__doc__)
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="flight profile YAML")
     parser.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"))
     parser.add_argument("--uri", help="Crazyflie URI (overrides radio.uri)")

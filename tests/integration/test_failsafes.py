@@ -1,0 +1,116 @@
+"""Faults in the in-process sim end in a failsafe landing or hold inside the fence, logged."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+
+from flight.failsafe import Failsafe
+from flightlog.reader import read_log
+from flightlog.summary import events
+from sim import fly
+from sim.episode import run_episode
+from sim.policies import make_sim_policy
+from sim.profile import load_sim_profile
+from sim.scene import load_scene
+from tools.fault_table import DETECTED_AS, FAULT_AT_S, TABLE_FAULTS, spec_at
+
+# A doorway episode of the training scenes that the shipped model flies for over 4 s.
+EPISODE = ["--scene", "train_1", "--seed", "1"]
+
+
+@pytest.mark.parametrize("kind", list(TABLE_FAULTS))
+def test_each_fault_lands_inside_the_fence_and_the_log_keeps_it(kind: str, tmp_path: Path) -> None:
+    out, log = tmp_path / "out.json", tmp_path / "flight.mcap"
+    spec = spec_at(TABLE_FAULTS[kind], FAULT_AT_S)
+    code = fly.main([*EPISODE, "--fault", spec, "--json", str(out), "--log", str(log)])
+    record = json.loads(out.read_text())
+    assert code == 1 and record["outcome"] == "landed" and not record["success"]
+    assert record["inside_fence"] and not record["collided"]
+    kinds = [event["kind"] for event in record["events"]]
+    assert kinds.index("fault") < kinds.index(DETECTED_AS[kind]) < kinds.index("failsafe")
+    fault_t_s = next(event["t_s"] for event in record["events"] if event["kind"] == "fault")
+    assert fault_t_s == pytest.approx(FAULT_AT_S, abs=0.02)
+    logged = [event["kind"] for event in events(read_log(log))]
+    assert {"fault", DETECTED_AS[kind], "failsafe", "landed"} <= set(logged)
+
+
+def test_a_flight_without_faults_reports_its_fence_and_events(tmp_path: Path) -> None:
+    out = tmp_path / "out.json"
+    assert fly.main([*EPISODE, "--policy", "expert", "--json", str(out)]) == 0
+    record = json.loads(out.read_text())
+    assert record["inside_fence"] and record["outcome"] == "reached"
+    assert [event["kind"] for event in record["events"]][:2] == ["navigate", "reached"]
+
+
+def test_a_hold_without_a_landing_time_ends_holding() -> None:
+    profile = load_sim_profile()
+    failsafe = dataclasses.replace(profile.failsafe, camera_stalled=Failsafe("hold", 0.5))
+    navigation = dataclasses.replace(profile.navigation, timeout_s=5.0)
+    profile = dataclasses.replace(profile, failsafe=failsafe, navigation=navigation)
+    scene = load_scene("room")
+    policy = make_sim_policy("direct", profile, scene, 0)
+    from sim.faults import parse_fault
+
+    outcome, result = run_episode(
+        profile, scene, (0, 0, 1), (3, 2, 1), policy, faults=[parse_fault("camera-freeze:at=1")]
+    )
+    assert outcome.outcome == "holding" and outcome.inside_fence and not outcome.collided
+    assert float(abs(result.track[-1, 1:] - result.track[-60, 1:]).max()) < 0.05  # hovering
+
+
+BAD_INPUT = {
+    "sim.fly": [
+        (["--start", "0", "0", "1", "--goal", "x", "1", "1"], "invalid float value: 'x'"),
+        (["--start", "0", "0", "1", "--goal", "nan", "1", "1"], "three finite numbers"),
+        (["--scene", "room", "--start", "0", "0", "1", "--goal", "9", "0", "1"], "outside"),
+        (["--scene", "nowhere"], "unknown scene 'nowhere'"),
+        (["--policy", "nobody"], "invalid choice: 'nobody'"),
+        (["--fault", "smoke"], "unknown fault 'smoke'"),
+        (["--fault", "camera-disconnect"], "not in the in-process sim"),
+    ],
+    "flight.fly": [
+        (["--goal", "x", "1", "1"], "invalid float value: 'x'"),
+        (["--goal", "nan", "1", "1"], "three finite numbers"),
+        (["--config", "configs/sitl.yaml", "--goal", "9", "1", "1"], "outside the geofence"),
+        (["--goal", "1", "1", "1", "--policy", "nobody"], "invalid choice: 'nobody'"),
+        (["--goal", "1", "1", "1", "--config", "nowhere.yaml"], "nowhere.yaml: file not found"),
+    ],
+    "tools.evaluate": [
+        (["--scenes", "nowhere"], "unknown scene 'nowhere'"),
+        (["--policy", "nobody"], "invalid choice: 'nobody'"),
+        (["--episodes", "0"], "at least 1"),
+        (["--episodes", "x"], "invalid int value: 'x'"),
+    ],
+}
+
+
+def _main(command: str):  # noqa: ANN202
+    if command == "sim.fly":
+        return fly.main
+    if command == "flight.fly":
+        from flight import fly as flight_fly
+
+        return flight_fly.main
+    from tools import evaluate
+
+    return evaluate.main
+
+
+@pytest.mark.parametrize(
+    ("command", "argv", "message"),
+    [(command, argv, message) for command, cases in BAD_INPUT.items() for argv, message in cases],
+)
+def test_bad_input_is_one_line_and_a_non_zero_exit(
+    command: str, argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    try:
+        code = _main(command)(argv)
+    except SystemExit as exit_:
+        code = exit_.code
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and "error" in err and message in err, err
