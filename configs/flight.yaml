@@ -20,8 +20,9 @@ camera:
   offset_m: [0.03, 0.0, 0.0]       # lens in the body frame
   pitch_deg: 0.0
 geofence:                          # the volume the drone may use, well inside the nets
-  min_m: [-1.5, -1.5, 0.0]
-  max_m: [2.5, 2.0, 2.0]
+  min_m: [-1.5, -1.5, 0.0]         # a box; or polygon_m: [[x, y], ...] (the corners in
+  max_m: [2.5, 2.0, 2.0]           # order) with floor_m and ceiling_m for other rooms
+  margin_m: 0.2                    # waypoints stay this far inside its walls
 vehicle:
   controller: mellinger
   trajectory: stream
@@ -35,3 +36,11 @@ preflight:
   mocap_min_rate_hz: 90.0
   estimate_agreement_m: 0.05
   max_tilt_deg: 10.0
+  min_link_quality: 0.9
+failsafe:                          # action: warn, hold (land_after_s: then land) or land
+  geofence: {action: land, lookahead_s: 0.5}         # predicted outside the fence
+  mocap_lost: {action: land, after_s: 0.3, jump_m: 0.25}  # lands on the onboard estimate
+  camera_stalled: {action: hold, after_s: 0.5, land_after_s: 2.0}
+  perception: {action: hold, after_s: 1.0, land_after_s: 3.0}  # late, failed or NaN
+  battery_low: {action: land, after_s: 1.0, below_v: 3.2}
+  link_lost: {action: land, after_s: 0.3}  # the firmware's watchdogs act; then this

@@ -32,6 +32,14 @@ navigation:
     max_range_m: 1.5
     camera_pitch_deg: 0.0
     turn_threshold_deg: 90.0
+geofence_margin_m: 0.1   # a scene without its own geofence is fenced this far inside its walls
+failsafe:                # the in-flight monitor (flight/failsafe.py), as on hardware
+  geofence: {action: land, lookahead_s: 0.5}
+  mocap_lost: {action: land, after_s: 0.3, jump_m: 0.25}
+  camera_stalled: {action: hold, after_s: 0.5, land_after_s: 2.0}
+  perception: {action: hold, after_s: 1.0, land_after_s: 3.0}
+  battery_low: {action: land, after_s: 1.0, below_v: 3.2}
+  link_lost: {action: land, after_s: 0.3}
 expert:                  # the privileged expert (planning/expert.py); REFERENCE section 1
   obstacle_weight: 1.0   # l1
   progress_weight: 1.0   # l2

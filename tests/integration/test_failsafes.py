@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -88,7 +89,7 @@ BAD_INPUT = {
 }
 
 
-def _main(command: str):  # noqa: ANN202
+def _main(command: str) -> Callable[[list[str] | None], int]:
     if command == "sim.fly":
         return fly.main
     if command == "flight.fly":

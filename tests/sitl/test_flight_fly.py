@@ -20,7 +20,7 @@ import numpy as np
 from sitl_clients import distance
 
 from flightlog.reader import read_log
-from flightlog.summary import summarise
+from flightlog.summary import events, summarise
 from sim.sitl.bus import ControlClient
 from sim.sitl.launch import ROOT
 
@@ -165,3 +165,24 @@ def test_ctrl_c_lands_where_it_is(control: ControlClient, tmp_path: Path) -> Non
     assert not status["motors_running"] and status["position_m"][2] < 0.05
     assert distance(status["position_m"][:2], at_interrupt[:2]) < 1.6  # the segment's end
     assert "Ctrl+C: landing" in "".join(lines)
+
+
+def test_mocap_lost_in_flight_lands_on_the_onboard_estimate(
+    control: ControlClient, tmp_path: Path
+) -> None:
+    lines: list[str] = []
+    flight = start_flight(tmp_path, "--log", str(tmp_path / "flight.mcap"))
+    watch_until(flight, "navigating", lines)
+    time.sleep(1.5)
+    control.request("fault", spec="mocap-dropout")
+    assert flight.wait(60) == 1, "".join(lines)
+    record = json.loads((tmp_path / "out.json").read_text())
+    assert record["outcome"] == "landed" and record["inside_fence"], "".join(lines)
+    kinds = [event["kind"] for event in record["events"]]
+    assert kinds.index("navigate") < kinds.index("mocap-lost") < kinds.index("failsafe")
+    assert "preflight" in kinds
+    logged = {event["kind"] for event in events(read_log(tmp_path / "flight.mcap"))}
+    assert {"mocap-lost", "failsafe", "landed"} <= logged
+    status = control.request("status")
+    assert not status["collided"] and not status["motors_running"]
+    assert status["position_m"][2] < 0.05
