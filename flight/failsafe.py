@@ -123,6 +123,11 @@ class _Case:
     acted_s: float | None = None
     detail: str = ""
 
+    @property
+    def kind(self) -> str:
+        """Its event kind (``camera_stalled`` -> ``camera-stalled``)."""
+        return self.name.replace("_", "-")
+
 
 class FlightMonitor:
     """Watches one flight and says when to hold or land; every condition, action and
@@ -219,7 +224,8 @@ class FlightMonitor:
             self._events.event(now_s, "link-lost", detail, "error")
             self._link_pending = True
         elif not lost and case.since_s is not None:
-            self._events.event(now_s, "link-lost-cleared", f"lost for {now_s - case.since_s:.2f} s")
+            lasted_s = now_s - case.since_s
+            self._events.event(now_s, f"{case.kind}-cleared", f"lost for {lasted_s:.2f} s")
             case.since_s = None
         if self._link_pending and case.since_s is None:
             return "link lost"
@@ -238,7 +244,7 @@ class FlightMonitor:
         elif not active and case.since_s is not None:
             if case.acted_s is not None:
                 lasted_s = now_s - case.since_s
-                self._events.event(now_s, f"{case.name}-cleared", f"after {lasted_s:.2f} s")
+                self._events.event(now_s, f"{case.kind}-cleared", f"after {lasted_s:.2f} s")
             case.since_s = case.acted_s = None
         case.detail = detail
 
@@ -255,9 +261,7 @@ class FlightMonitor:
             action: str = case.failsafe.action
             if case.acted_s is None:
                 case.acted_s = now_s
-                self._events.event(
-                    now_s, case.name.replace("_", "-"), f"{case.detail}: {action}", "warning"
-                )
+                self._events.event(now_s, case.kind, f"{case.detail}: {action}", "warning")
                 if case.name == "mocap_lost" and action != "warn" and self._probes is not None:
                     self._probes.distrust_mocap()
             land_after_s = case.failsafe.land_after_s

@@ -112,7 +112,7 @@ def test_a_stalled_camera_holds_then_lands_and_a_recovery_resumes() -> None:
     assert hold.action == "hold" and hold.hold_policy
     probes.camera_age = 0.0
     assert check(mon, probes, 1.3).action is None
-    assert events.kinds() == ["camera-stalled", "camera_stalled-cleared"]
+    assert events.kinds() == ["camera-stalled", "camera-stalled-cleared"]
     probes.camera_age = 0.6
     assert check(mon, probes, 2.0).action == "hold"
     probes.camera_age = 2.7
