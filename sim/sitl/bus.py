@@ -5,7 +5,7 @@ faults and settings for the other stand-ins (``fault``, ``camera``); it answers
 requests on a REP socket (:class:`ControlClient`): ``status``, ``link-stats`` (the
 setpoint stream and the mocap forwarding as they arrived), ``fault``,
 ``camera-format``, ``reboot``, ``reset`` (back on the floor at the start, rebooted,
-no faults)
+a charged battery, no faults)
 and ``shutdown``.
 """
 

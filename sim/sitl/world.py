@@ -25,6 +25,7 @@ from sim.faults import FaultError, FaultSchedule, parse_fault
 from sim.physics import Physics
 from sim.profile import SimProfile
 from sim.scene import Scene, build_scene
+from sim.sitl.battery import Battery
 from sim.sitl.bus import CAMERA, FAULT, TRUTH, Truth
 from sim.sitl.firmware import SimFirmware
 from sim.sitl.radio import RadioLink
@@ -178,6 +179,7 @@ class SitlWorld:
             with self._lock:
                 self._place_at_start()
                 self.firmware.reboot()
+                self.firmware.battery = Battery()  # a charged one, as between flights
                 self.collided = False
                 self.radio.clear_stats()
             self.faults.clear()
