@@ -3,7 +3,9 @@
 In process (default) each episode is flown by ``sim.fly``'s loop with one fault; with
 ``--sitl`` each is a ``python -m flight.fly`` flight through ``python -m sim.sitl`` (the
 lab scene), the fault injected on the stand-ins through their control socket (the policy
-faults in a perception worker started with ``--fault``). Every flight is recorded; an
+faults in a perception worker started with ``--fault``); there the fence is judged on
+the simulated truth, polled every 50 ms (``estimate_inside_fence`` is flight.fly's own
+verdict on its estimate, which drifts once mocap is gone). Every flight is recorded; an
 episode passes when it ends ``landed`` or ``holding``, without a collision, inside the
 geofence, and its flight log holds the monitor's detection and its failsafe action.
 Episodes append to ``LOG_DIR/MODE.episodes.jsonl`` as they finish, so a run resumes where
@@ -27,6 +29,7 @@ import numpy as np
 import yaml
 
 from flight.cli import ArgumentParser
+from flight.hardware_profile import load_flight_profile
 from flightlog.reader import read_log
 from flightlog.summary import events
 from sim.episodes import Episode, draw_episodes
@@ -168,10 +171,14 @@ def fly_through_sitl(
             if flight.poll() is not None or time.monotonic() > deadline_s:
                 flight.kill()
                 raise RuntimeError("flight.fly did not navigate:\n" + "".join(lines[-30:]))
+        truth: list[list[float]] = []
+        tracker = threading.Thread(target=_track_truth, args=(flight, truth), daemon=True)
+        tracker.start()
         if worker is None:
             time.sleep(FAULT_AT_S)
             control.request("fault", spec=spec)
         flight.wait(SITL_FLIGHT_TIMEOUT_S)
+        tracker.join()
     finally:
         if worker is not None:
             worker.terminate()
@@ -187,13 +194,24 @@ def fly_through_sitl(
         "index": episode.index,
         "outcome": record["outcome"],
         "collided": bool(status["collided"]),
-        "inside_fence": record["inside_fence"],
+        "inside_fence": load_flight_profile(config).geofence.contains_path(np.array(truth)),
+        "estimate_inside_fence": record["inside_fence"],
         "time_s": record["time_s"],
         "detected": DETECTED_AS[kind] in kinds,
         "failsafe_logged": "failsafe" in kinds,
         "motors_off": not status["motors_running"],
         "log": str(log_path),
     }
+
+
+def _track_truth(flight: subprocess.Popen[str], truth: list[list[float]]) -> None:
+    """The simulated vehicle's true position every 50 ms until ``flight`` exits."""
+    from sim.sitl.bus import ControlClient
+
+    control = ControlClient(SITL_CONTROL)
+    while flight.poll() is None:
+        truth.append(control.request("status")["position_m"])
+        time.sleep(0.05)
 
 
 def _read_lines(process: subprocess.Popen[str], lines: list[str], navigating: threading.Event):
