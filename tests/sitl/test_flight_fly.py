@@ -148,7 +148,7 @@ def test_uploaded_plans_fly_to_the_goal_on_the_high_level_commander(
     assert record["success"] and record["setpoint_rate_hz"] is None  # nothing streamed
     assert control.request("link-stats")["setpoints"] == 0
     status = control.request("status")
-    assert not status["collided"] and status["position_m"][2] < 0.05
+    assert not status["collided"] and status["position_m"][2] < 0.05, (status, "".join(lines))
     assert distance(status["position_m"][:2], GOAL[:2]) < 0.35
 
 
