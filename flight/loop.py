@@ -315,7 +315,8 @@ class NavigationLoop:
         detail = f"{outcome} after {time_s:.2f} s, {final_distance_m:.3f} m away"
         events.event(track[-1][0], outcome, detail, level)
         if outcome == "reached":
-            self._after_arrival(goal, quat_to_yaw(state.quat_xyzw), track)
+            moving = plan.sample(track[-1][0] - plan_start_s)
+            self._after_arrival(goal, quat_to_yaw(state.quat_xyzw), track, moving)
         elif outcome == "landed":
             self._stop_moving(plan.sample(track[-1][0] - plan_start_s), track)
             self.land(track)
@@ -449,10 +450,13 @@ class NavigationLoop:
             policy_latency_ms=proposal.latency_ms,
         )
 
-    def _after_arrival(self, goal: np.ndarray, yaw_rad: float, track: list[list[float]]) -> None:
+    def _after_arrival(
+        self, goal: np.ndarray, yaw_rad: float, track: list[list[float]], moving: FlatState
+    ) -> None:
         config = self._config
         self._event(self._clock.now_s(), config.after_arrival, "after arrival")
         if config.after_arrival == "land":
+            self._stop_moving(moving, track)
             self.land(track)
             return
         hold = FullStateSetpoint.hover(goal, yaw_rad)
@@ -472,7 +476,8 @@ class NavigationLoop:
         return plan_segment(start, target, duration_s, EndCondition.REST)
 
     def _stop_moving(self, start: FlatState, track: list[list[float]]) -> None:
-        """Brake to rest from ``start`` on the plan (a failsafe landing stops, then lands)."""
+        """Brake to rest from ``start`` on the plan: every landing starts at rest (the
+        high-level commander's landing from a moving start overshoots)."""
         brake = self._hand_over(self._brake(start))
         pacer = Pacer(self._clock, self._config.setpoint_rate_hz)
         begin_s = self._clock.now_s()
