@@ -2,29 +2,49 @@
 
 Writes ``configs/scenes/<name>.yaml`` for every scene of every set in
 :data:`sim.scene.SCENE_SETS`, each from its fixed seed and its set's style
-(:func:`sim.scene_gen.named_scene_params`).
+(:func:`sim.scene_gen.named_scene_params`). With ``--extra FIRST LAST --out DIR`` it
+writes more train-style scenes instead, ``DIR/extra_I.yaml`` from seed ``100 + I`` for
+each I from FIRST to LAST (more scene variety for ``tools.datagen``).
 """
 
 from __future__ import annotations
 
-import argparse
+from pathlib import Path
 
+from flight.cli import ArgumentParser
 from sim.scene import SCENE_SETS, SCENES_DIR
 from sim.scene_gen import generated_yaml, named_scene_params
 
+EXTRA_SEED_BASE = 100
+"""``extra_I`` is generated from seed ``EXTRA_SEED_BASE + I`` (the train set uses 100-103)."""
+
 
 def main(argv: list[str] | None = None) -> int:
-    """Write every named scene's file and report which changed."""
-    parser = argparse.ArgumentParser(prog="python -m tools.make_scenes", description=__doc__)
-    parser.parse_args(argv)
-    for names in SCENE_SETS.values():
-        for name in names:
-            seed, style = named_scene_params(name)
-            text = generated_yaml(seed, style, name)
-            path = SCENES_DIR / f"{name}.yaml"
-            changed = not path.exists() or path.read_text() != text
-            path.write_text(text)
-            print(f"{path}: {'written' if changed else 'unchanged'} (seed {seed}, style {style})")
+    """Write the scene files and report which changed."""
+    parser = ArgumentParser(prog="python -m tools.make_scenes", description=__doc__)
+    parser.add_argument("--extra", nargs=2, type=int, metavar=("FIRST", "LAST"))
+    parser.add_argument("--out", type=Path, help="folder of the --extra scenes")
+    args = parser.parse_args(argv)
+    if args.extra is None:
+        jobs = [
+            (SCENES_DIR / f"{name}.yaml", *named_scene_params(name), name)
+            for names in SCENE_SETS.values()
+            for name in names
+        ]
+    else:
+        first, last = args.extra
+        if args.out is None or not 4 <= first <= last:
+            parser.error("--extra FIRST LAST needs --out DIR and 4 <= FIRST <= LAST")
+        args.out.mkdir(parents=True, exist_ok=True)
+        jobs = [
+            (args.out / f"extra_{i}.yaml", EXTRA_SEED_BASE + i, "train", f"extra_{i}")
+            for i in range(first, last + 1)
+        ]
+    for path, seed, style, name in jobs:
+        text = generated_yaml(seed, style, name)
+        changed = not path.exists() or path.read_text() != text
+        path.write_text(text)
+        print(f"{path}: {'written' if changed else 'unchanged'} (seed {seed}, style {style})")
     return 0
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -205,3 +206,14 @@ def test_camera_images_are_not_blank_and_show_the_ceiling(named: Built) -> None:
     up = camera_at(open_top, centre, pitch_rad=1.4).latest().rgb
     open_top.close()
     assert (up == background).all(axis=2).mean() > 0.5
+
+
+def test_make_scenes_writes_extra_train_scenes_from_their_seeds(tmp_path: Path) -> None:
+    from tools import make_scenes
+
+    assert make_scenes.main(["--extra", "4", "5", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["extra_4.yaml", "extra_5.yaml"]
+    assert (tmp_path / "extra_5.yaml").read_text() == generated_yaml(105, "train", "extra_5")
+    with pytest.raises(SystemExit) as refused:
+        make_scenes.main(["--extra", "2", "5", "--out", str(tmp_path)])  # 100-103: the train set
+    assert refused.value.code == 2
