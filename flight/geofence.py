@@ -88,9 +88,9 @@ class Geofence:
 
     def describe(self) -> str:
         """The fence in words, for messages."""
-        low, high = self.z_range_m
         if self.min_m is not None:
             return f"the box {list(self.min_m)}..{list(self.max_m or ())}"
+        low, high = self.z_range_m
         return f"the polygon {[list(c) for c in self.polygon_m]} from z {low} to {high}"
 
     def contains(self, point_m: Sequence[float] | np.ndarray) -> bool:

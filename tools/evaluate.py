@@ -61,9 +61,10 @@ def fly_episode(
     }
     log = None
     if log_dir is not None:
-        name = f"{episode.scene}-{episode.seed}-{episode.index:04d}.mcap"
         log = FlightLogRequest(
-            Path(log_dir) / name, flight_metadata(config, policy_name, model, seed), extra
+            Path(log_dir) / log_name(episode),
+            flight_metadata(config, policy_name, model, seed),
+            extra,
         )
     outcome, _ = run_episode(
         profile,
@@ -76,6 +77,11 @@ def fly_episode(
         faults=faults,
     )
     return {**outcome.to_dict(), **extra}
+
+
+def log_name(episode: Episode) -> str:
+    """The file name of an episode's flight log: ``SCENE-SEED-INDEX.mcap``."""
+    return f"{episode.scene}-{episode.seed}-{episode.index:04d}.mcap"
 
 
 def _init_worker(config: str, policy_name: str) -> None:

@@ -36,7 +36,7 @@ from sim.episodes import Episode, draw_episodes
 from sim.faults import FAULTS, parse_fault
 from sim.profile import DEFAULT_PROFILE, load_sim_profile
 from sim.scene import load_scene, scene_names
-from tools.evaluate import fly_episode
+from tools.evaluate import fly_episode, log_name
 from tools.progress import ProgressBar
 
 FAULT_AT_S = 2.0
@@ -103,21 +103,19 @@ def fly_in_process(
     record = fly_episode(
         profile, load_scene(episode.scene), episode, policy, model, log_path, faults=[fault]
     )
-    mcap = log_path / f"{episode.scene}-{episode.seed}-{episode.index:04d}.mcap"
+    mcap = log_path / log_name(episode)
     kinds = logged_kinds(mcap)
-    return {
-        "fault": kind,
-        "scene": episode.scene,
-        "index": episode.index,
-        "outcome": record["outcome"],
-        "collided": record["collided"],
-        "inside_fence": record["inside_fence"],
-        "time_s": record["time_s"],
-        "fault_logged": "fault" in kinds,
-        "detected": DETECTED_AS[kind] in kinds,
-        "failsafe_logged": "failsafe" in kinds,
-        "log": str(mcap),
-    }
+    return _record(
+        kind,
+        episode,
+        mcap,
+        kinds,
+        outcome=record["outcome"],
+        collided=record["collided"],
+        inside_fence=record["inside_fence"],
+        time_s=record["time_s"],
+        fault_logged="fault" in kinds,
+    )
 
 
 def sitl_episodes(count: int, seed: int) -> list[Episode]:
@@ -150,7 +148,7 @@ def fly_through_sitl(
     if FAULTS[spec.partition(":")[0]][0] == "policy":
         worker = _start_worker(spec, policy_model, work_dir)
         config = work_dir / "sitl-remote-worker.yaml"
-    log_path = log_dir / kind / f"{episode.scene}-{episode.seed}-{episode.index:04d}.mcap"
+    log_path = log_dir / kind / log_name(episode)
     log_path.parent.mkdir(parents=True, exist_ok=True)
     out = work_dir / "flight.json"
     out.unlink(missing_ok=True)
@@ -187,19 +185,31 @@ def fly_through_sitl(
         raise RuntimeError("flight.fly wrote no outcome:\n" + "".join(lines[-30:]))
     record = json.loads(out.read_text())
     status = control.request("status")
-    kinds = logged_kinds(log_path)
+    return _record(
+        kind,
+        episode,
+        log_path,
+        logged_kinds(log_path),
+        outcome=record["outcome"],
+        collided=bool(status["collided"]),
+        inside_fence=load_flight_profile(config).geofence.contains_path(np.array(truth)),
+        estimate_inside_fence=record["inside_fence"],
+        time_s=record["time_s"],
+        motors_off=not status["motors_running"],
+    )
+
+
+def _record(
+    kind: str, episode: Episode, log_path: Path, kinds: set[str], **figures: Any
+) -> dict[str, Any]:
+    """One flight's record: the episode, its ``figures``, and what its log holds."""
     return {
         "fault": kind,
         "scene": episode.scene,
         "index": episode.index,
-        "outcome": record["outcome"],
-        "collided": bool(status["collided"]),
-        "inside_fence": load_flight_profile(config).geofence.contains_path(np.array(truth)),
-        "estimate_inside_fence": record["inside_fence"],
-        "time_s": record["time_s"],
+        **figures,
         "detected": DETECTED_AS[kind] in kinds,
         "failsafe_logged": "failsafe" in kinds,
-        "motors_off": not status["motors_running"],
         "log": str(log_path),
     }
 
