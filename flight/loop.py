@@ -456,7 +456,8 @@ class NavigationLoop:
         config = self._config
         self._event(self._clock.now_s(), config.after_arrival, "after arrival")
         if config.after_arrival == "land":
-            self._stop_moving(moving, track)
+            if self._plan_sink is not None:  # the commander's plan would carry it on
+                self._stop_moving(moving, track)
             self.land(track)
             return
         hold = FullStateSetpoint.hover(goal, yaw_rad)
