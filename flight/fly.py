@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import gc
 import json
 import math
 import signal
@@ -218,6 +219,8 @@ class HardwareFlight:
         """Arm, take off, navigate (landing at the goal, on a failsafe, at the time limit or
         on Ctrl+C)."""
         setup = self.profile.vehicle
+        gc.collect()  # start-up garbage, collected before the motors run,
+        gc.freeze()  # is never scanned again: a full collection stalled the stream 70 ms
         self.vehicle.arm()
         start = self.vehicle.state().position_m
         self.vehicle.takeoff(float(start[2]) + setup.takeoff_height_m, setup.takeoff_duration_s)

@@ -13,7 +13,9 @@ After each round the network is retrained on all rounds so far (``perception.tra
 without its recoloured copies, which only the final training adds) and flies in the
 next. ``--on-policy-rounds K`` adds K rounds after the decay flown by the network
 alone, each with the same share of samples (DAgger's later iterations); raising K on
-an existing folder extends it with new rounds.
+an existing folder extends it with new rounds. ``--network MODEL`` starts from a model
+trained elsewhere (for instance on several folders): every round is flown by it alone
+and no model is trained between rounds (one further DAgger iteration).
 
 Episodes are drawn per scene with the evaluation's sampler (``sim.episodes``, seeds
 apart from the evaluation's) and each is flown both ways, start to goal and back; a
@@ -52,6 +54,7 @@ from perception.dataset import (
     write_manifest,
 )
 from perception.encoders import DEFAULT_ENCODER, CompactEncoder, resize
+from perception.files import file_sha256
 from perception.model import load_model
 from perception.policy import LearnedPolicy, use_threads
 from perception.train import train_model
@@ -269,6 +272,7 @@ def generate(
     batch_episodes: int = BATCH_EPISODES,
     repaint: float = 0.0,
     on_policy_rounds: int = 0,
+    network: Path | None = None,
 ) -> dict[str, Any]:
     """Generate (or resume) the data and the per-round models; the manifest.
 
@@ -276,6 +280,7 @@ def generate(
     share of samples in the round. A flight is flown in a random look of its scene
     (``sim.appearance``) with probability ``repaint``. ``on_policy_rounds`` rounds flown
     by the network alone follow the ``rounds`` of the decay; it may grow between runs.
+    With ``network`` every round is flown by that model alone and none is trained.
 
     Raises:
         ValueError: ``out`` holds data made with other settings.
@@ -293,6 +298,9 @@ def generate(
         "batch_episodes": batch_episodes,
         "repaint": repaint,
     }
+    if network is not None:
+        settings["network"] = str(network)
+        settings["network_sha256"] = file_sha256(network)
     manifest = read_manifest(out)
     if manifest and manifest.get("settings") != settings:
         raise ValueError(
@@ -316,7 +324,8 @@ def generate(
         workers, initializer=_init_worker, initargs=(str(config),)
     ) as pool:
         for round_index in range(total_rounds):
-            model = out / "models" / f"round_{round_index - 1}.pt" if round_index else None
+            model = out / "models" / f"round_{round_index - 1}.pt" if round_index else network
+            round_alpha = 0.0 if network is not None else alpha(round_index, rounds)
             counts = {
                 scene: count_samples(
                     sorted((out / f"round_{round_index}" / folders[scene]).glob("*.npz"))
@@ -335,7 +344,7 @@ def generate(
                     Flight(
                         round_index,
                         batch,
-                        alpha(round_index, rounds),
+                        round_alpha,
                         episode,
                         reverse,
                         None if model is None else str(model),
@@ -361,11 +370,14 @@ def generate(
                     )
                 batch += 1
             files = sorted((out / f"round_{round_index}").glob("*/*.npz"))
-            summary = _round_summary(round_index, rounds, files)
-            model_path = out / "models" / f"round_{round_index}.pt"
-            if not model_path.exists():
-                train_model(out, model_path, encoder, epochs, seed, colour_copies=0)
-            summary["model"] = str(model_path)
+            summary = _round_summary(round_index, round_alpha, files)
+            if network is None:
+                model_path = out / "models" / f"round_{round_index}.pt"
+                if not model_path.exists():
+                    train_model(out, model_path, encoder, epochs, seed, colour_copies=0)
+                summary["model"] = str(model_path)
+            else:
+                summary["model"] = str(network)
             manifest["rounds"].append(summary)
             manifest["generation_s"] = round(previous_s + time.monotonic() - started_s, 1)
             write_manifest(out, manifest)
@@ -373,11 +385,11 @@ def generate(
     return manifest
 
 
-def _round_summary(round_index: int, rounds: int, files: list[Path]) -> dict[str, Any]:
+def _round_summary(round_index: int, round_alpha: float, files: list[Path]) -> dict[str, Any]:
     samples = load_samples(files)
     return {
         "round": round_index,
-        "alpha": alpha(round_index, rounds),
+        "alpha": round_alpha,
         "flights": len(files),
         "samples": len(samples),
         "flown_by_network": int((samples.flown_by == FLOWN_BY_NETWORK).sum()),
@@ -408,6 +420,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--views-per-step", type=int, default=2, help="extra off-path views labelled per step"
+    )
+    parser.add_argument(
+        "--network",
+        type=Path,
+        metavar="MODEL",
+        help="fly every round with this model alone and train none (a further DAgger "
+        "iteration from a model trained elsewhere)",
     )
     parser.add_argument("--encoder", type=Path, help="compact encoder checkpoint")
     parser.add_argument("--epochs", type=int, default=40, help="decoder epochs per retraining")
@@ -458,6 +477,7 @@ def main(argv: list[str] | None = None) -> int:
             args.batch_episodes,
             args.repaint,
             args.on_policy_rounds,
+            args.network,
         )
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -30,6 +30,7 @@ import math
 import select
 import socket
 import struct
+import sys
 import threading
 import time
 from collections import OrderedDict
@@ -59,6 +60,8 @@ LOSSY_PORTS = (Port.COMMANDER, Port.GENERIC_COMMANDER, Port.LOCALIZATION)
 IDLE_WAIT_S = 0.05
 STREAMED_SETPOINTS = (6, 7, 8, 10)  # full state, position, velocity, hover
 SENT_POSES_KEPT = 512
+SO_TIMESTAMPNS = 35  # Linux (asm-generic/socket.h): the kernel stamps each datagram
+TIMESPEC = struct.Struct("qq")
 DEG = math.pi / 180.0
 
 
@@ -95,14 +98,15 @@ class RadioLink:
         self._frames = frames
         self._sent_poses: OrderedDict[bytes, float] = OrderedDict()
         self.setpoint_arrivals_s: list[float] = []
-        """Host times at which streamed setpoints arrived."""
+        """Host times at which streamed setpoints arrived (the kernel's receive stamps, so
+        the simulator's own scheduling does not show as a gap in the flight's stream)."""
         self.extpose_latencies: list[tuple[float, float]] = []
         """(host time, ms from the mocap frame's sending) of each matched ``extpose``."""
         self._lock = lock
         self._faults = faults
         self._rng = rng
-        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._socket.bind((host, port))
+        self._socket = stamped_socket(host, port)
+        self._arrived_s = 0.0
         self._client: tuple[str, int] | None = None
         self._blocks: dict[int, LogBlock] = {}
         self.counters = {"packets_in": 0, "packets_lost": 0, "toc_items_sent": 0, "log_packets": 0}
@@ -135,7 +139,7 @@ class RadioLink:
                 wait_s = max(0.0, due_s - now)
                 readable, _, _ = select.select([self._socket], [], [], wait_s)
                 if readable:
-                    datagram, sender = self._socket.recvfrom(256)
+                    datagram, sender, self._arrived_s = receive_stamped(self._socket)
                     self._receive(datagram, sender)
                 self._send_logs()
                 self._send_console()
@@ -383,6 +387,9 @@ class RadioLink:
             "setpoint_rate_hz": (len(arrivals) - 1) / span_s if span_s else None,
             "setpoint_gap_p99_ms": float(np.percentile(gaps_ms, 99)) if len(gaps_ms) else None,
             "setpoint_gap_max_ms": float(gaps_ms.max()) if len(gaps_ms) else None,
+            "setpoint_gap_max_after_s": float(arrivals[gaps_ms.argmax()] - first)
+            if len(gaps_ms)
+            else None,
             "extposes_matched": len(latencies),
             "mocap_to_extpose_p99_ms": float(np.percentile(latencies, 99))
             if len(latencies)
@@ -411,7 +418,7 @@ class RadioLink:
             self._drain_frames()
             sent_s = self._sent_poses.get(bytes(data[1:13]))
             if sent_s is not None:
-                arrived_s = time.monotonic()
+                arrived_s = self._arrived_s
                 self.extpose_latencies.append((arrived_s, (arrived_s - sent_s) * 1000.0))
         if packet.channel == 0 and len(data) >= 12:
             self._firmware.external_pose(np.array(struct.unpack_from("<fff", data)), None)
@@ -441,7 +448,7 @@ class RadioLink:
             return []
         kind = data[0]
         if kind in STREAMED_SETPOINTS:
-            self.setpoint_arrivals_s.append(time.monotonic())
+            self.setpoint_arrivals_s.append(self._arrived_s)
         if kind == 0:
             firmware.stop(now_s)
         elif kind == 6 and len(data) == 29:
@@ -545,3 +552,24 @@ def _full_state(data: bytes) -> FullStateSetpoint:
     quat = np.array(decompress_quaternion(values[10]))
     rates = np.array(values[11:14]) / 1000.0
     return FullStateSetpoint(position, velocity, acceleration, quat / np.linalg.norm(quat), rates)
+
+
+def stamped_socket(host: str, port: int) -> socket.socket:
+    """A UDP socket bound to ``host:port`` whose datagrams the kernel stamps on arrival."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind((host, port))
+    if sys.platform == "linux":
+        sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+    return sock
+
+
+def receive_stamped(sock: socket.socket) -> tuple[bytes, tuple[str, int], float]:
+    """The next datagram, its sender, and when it arrived on the monotonic clock (the
+    kernel's stamp, so a busy reader does not move it; the read time where unstamped)."""
+    datagram, ancillary, _, sender = sock.recvmsg(256, 64)
+    for level, kind, data in ancillary:
+        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= TIMESPEC.size:
+            seconds, nanoseconds = TIMESPEC.unpack_from(data)
+            age_s = time.time() - (seconds + nanoseconds * 1e-9)
+            return datagram, sender, time.monotonic() - age_s
+    return datagram, sender, time.monotonic()

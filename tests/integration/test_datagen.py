@@ -138,3 +138,22 @@ def test_on_policy_rounds_extend_a_finished_run(
     assert before < set(flight_files(copy))  # the old flights kept, new ones added
     assert (copy / "models" / "round_2.pt").exists()
     assert alpha(2, 2) == 0.0 and alpha(5, 2) == 0.0
+
+
+def test_a_given_network_flies_every_round_and_none_is_trained(
+    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path
+) -> None:
+    out, encoder, _ = generated
+    network = out / "models" / "round_1.pt"
+    fresh = tmp_path / "iteration"
+    manifest = run(fresh, encoder, rounds=1, network=network)
+    (row,) = manifest["rounds"]  # type: ignore[misc]
+    assert row["alpha"] == 0.0 and row["model"] == str(network)
+    assert row["flown_by_network"] > 0 and row["samples"] >= 12
+    by = np.concatenate([read_flight(path)["flown_by"] for path in flight_files(fresh)])
+    assert FLOWN_BY_EXPERT not in by.tolist()
+    assert not (fresh / "models").exists()
+    settings = manifest["settings"]
+    assert isinstance(settings, dict) and settings["network"] == str(network)
+    with pytest.raises(ValueError, match="other settings"):
+        run(fresh, encoder, rounds=1, network=out / "models" / "round_0.pt")

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import socket
+import sys
+import time
+
 import numpy as np
 import pytest
 from cflib.crazyflie.log import LogTocElement
@@ -15,6 +19,7 @@ from sim.sitl.battery import Battery
 from sim.sitl.crtp import Packet, compress_quaternion, decompress_quaternion
 from sim.sitl.estimator import ExternalPoseEstimator
 from sim.sitl.firmware import _reversed, _scaled
+from sim.sitl.radio import receive_stamped, stamped_socket
 from sim.sitl.toc import LOG_TOC, PARAM_TOC
 
 
@@ -113,3 +118,19 @@ def test_trajectory_pieces_scale_in_time_and_reverse() -> None:
     back = _reversed(piece)
     for t in (0.0, 0.3, 1.0):
         assert np.polyval(back[0, ::-1], t) == pytest.approx(np.polyval(coeffs[0, ::-1], 1.0 - t))
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the kernel's receive stamps are Linux's")
+def test_a_datagram_is_stamped_when_it_arrived_not_when_it_was_read() -> None:
+    receiver = stamped_socket("127.0.0.1", 0)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sent_s = time.monotonic()
+        sender.sendto(b"\x3c\x00", receiver.getsockname())
+        time.sleep(0.2)  # a busy simulator reads it late
+        datagram, source, arrived_s = receive_stamped(receiver)
+        assert datagram == b"\x3c\x00" and source[1] == sender.getsockname()[1]
+        assert sent_s <= arrived_s < sent_s + 0.05 < time.monotonic() - 0.1
+    finally:
+        sender.close()
+        receiver.close()
