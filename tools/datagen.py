@@ -460,6 +460,9 @@ def main(argv: list[str] | None = None) -> int:
     if not 0.0 <= args.repaint <= 1.0:
         print("error: --repaint must lie in [0, 1]", file=sys.stderr)
         return 2
+    if args.network is not None and not args.network.is_file():
+        print(f"error: --network {args.network}: no such model file", file=sys.stderr)
+        return 2
     try:
         scenes = [name for token in args.scenes for name in scene_names(token)]
         load_sim_profile(args.config)

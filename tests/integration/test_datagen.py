@@ -19,7 +19,7 @@ from perception.dataset import (
 )
 from perception.encoders import CompactEncoder
 from perception.model import load_model
-from tools.datagen import alpha, generate
+from tools.datagen import alpha, generate, main
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = str(ROOT / "tests" / "data" / "four_cases.yaml")
@@ -157,3 +157,21 @@ def test_a_given_network_flies_every_round_and_none_is_trained(
     assert isinstance(settings, dict) and settings["network"] == str(network)
     with pytest.raises(ValueError, match="other settings"):
         run(fresh, encoder, rounds=1, network=out / "models" / "round_0.pt")
+
+
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--samples", "0"], "--samples"),
+        (["--views-per-step", "-1"], "--views-per-step"),
+        (["--repaint", "1.5"], "--repaint"),
+        (["--network", "no-such-model.pt"], "--network no-such-model.pt"),
+        (["--scenes", "no_such_scene"], "no_such_scene"),
+    ],
+)
+def test_bad_flags_are_named_and_nothing_is_written(
+    flags: list[str], named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["--out", str(tmp_path / "data"), *flags]) == 2
+    assert named in capsys.readouterr().err
+    assert not (tmp_path / "data").exists()
