@@ -5,7 +5,8 @@ Layout of a data folder (``tools.datagen --out DIR``)::
     DIR/manifest.json                      settings, seed, per-round sample counts
     DIR/round_R/SCENE/BBB-IIII-D.npz       one flight: batch BBB, episode IIII, direction D
                                            (f: start to goal, r: goal to start)
-    DIR/models/round_R.pt                  the network trained after round R
+    DIR/models/round_R.pt                  the network trained after round R (none with
+                                           ``--network``: that model flies every round)
     DIR/features/ENCODER/round_R/SCENE/BBB-IIII-D.npy   cached encoder features (float16)
 
 A flight file is written once, atomically, when the flight ends; a flight is done if
