@@ -20,7 +20,6 @@ import argparse
 import contextlib
 import dataclasses
 import gc
-import json
 import math
 import signal
 import sys
@@ -40,7 +39,7 @@ from flight.camera import (
     VideoCaptureCamera,
 )
 from flight.camera_config import CameraConfig
-from flight.cli import ArgumentParser
+from flight.cli import ArgumentParser, write_json
 from flight.config import ConfigError
 from flight.crazyflie import CrazyflieError, CrazyflieVehicle
 from flight.events import EventLog
@@ -381,8 +380,7 @@ def main(argv: list[str] | None = None) -> int:
         f"(gap p99 {record['setpoint_gap_p99_ms']} ms)"
     )
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(record, indent=2) + "\n")
+        write_json(args.json, record)
     return 0 if record["success"] else 1
 
 

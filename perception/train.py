@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import csv
 import hashlib
-import json
 import sys
 import time
 import zlib
@@ -26,6 +25,7 @@ import cv2
 import numpy as np
 import torch
 
+from flight.cli import write_json
 from perception.dataset import Samples, flight_files, load_samples, read_manifest
 from perception.encoders import DEFAULT_ENCODER, ENCODER_KINDS, Encoder, load_encoder, to_input
 from perception.files import file_sha256
@@ -277,7 +277,7 @@ def train_model(
         "decoder": asdict(config),
         **metadata,
     }
-    out.with_suffix(".json").write_text(json.dumps(card, indent=2) + "\n")
+    write_json(out.with_suffix(".json"), card)
     return model
 
 

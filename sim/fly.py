@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from flight.cli import ArgumentParser
+from flight.cli import ArgumentParser, write_json
 from flight.config import ConfigError
 from flightlog.provenance import flight_metadata
 from sim.episode import FlightLogRequest, run_episode
@@ -146,8 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     for event in outcome.events:
         print(f"  {event['t_s']:7.2f} s  {event['kind']}: {event['detail']}")
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(record, indent=2) + "\n")
+        write_json(args.json, record)
     return 0 if outcome.success else 1
 
 

@@ -21,7 +21,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from flight.cli import ArgumentParser
+from flight.cli import ArgumentParser, write_json
 from flight.config import ConfigError
 from flightlog.provenance import flight_metadata
 from sim.episode import FlightLogRequest, run_episode, with_time_limit
@@ -249,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(format_table(report))
-    out.write_text(json.dumps(report, indent=2) + "\n")
+    write_json(out, report)
     print(f"report written to {out}")
     return 0
 

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from flight.cli import ArgumentParser
+from flight.cli import ArgumentParser, write_json
 from flight.hardware_profile import load_flight_profile
 from flightlog.reader import read_log
 from flightlog.summary import events
@@ -353,7 +353,7 @@ def main(argv: list[str] | None = None) -> int:
         "faults": TABLE_FAULTS,
         "table": rows,
     }
-    args.json.write_text(json.dumps(report, indent=2) + "\n")
+    write_json(args.json, report)
     print(f"report written to {args.json}")
     return 0 if all(r["passed"] for r in records) else 1
 

@@ -10,12 +10,11 @@ estimator and reads. Exit code 0 only if every check passes, else 1.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
-from flight.cli import ArgumentParser
+from flight.cli import ArgumentParser, write_json
 from flight.config import ConfigError
 from flight.fly import DEFAULT_CONFIG, POLICIES, HardwareFlight, StartError
 from flight.hardware_profile import FlightProfile, load_flight_profile
@@ -87,9 +86,8 @@ def main(argv: list[str] | None = None) -> int:
         )
     )
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
         rows = [{"check": r.name, "passed": r.passed, "detail": r.detail} for r in results]
-        args.json.write_text(json.dumps({"passed": passed, "checks": rows}, indent=2) + "\n")
+        write_json(args.json, {"passed": passed, "checks": rows})
     return 0 if passed else 1
 
 

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from flight.cli import write_json
 from flight.frames import wrap_angle
 from flight.types import Observation, Waypoint
 from flightlog.messages import decode_image, stamp_key
@@ -225,8 +226,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+        write_json(args.json, result)
     return 0
 
 

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from flight.cli import write_json
 from sim.episodes import CATEGORIES
 
 PAPER_SUCCESS = {"expert": 1.00, "learned train": 0.93, "learned novel": 0.76}
@@ -77,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     print(markdown(rows))
     if args.json:
-        args.json.write_text(json.dumps({"rows": rows, "paper": PAPER_SUCCESS}, indent=2) + "\n")
+        write_json(args.json, {"rows": rows, "paper": PAPER_SUCCESS})
     return 0
 
 
