@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from flight.cli import ArgumentParser, at_least, fraction
 from flight.frames import matrix_to_quat
 from flight.types import Pose
 from perception.encoders import DEFAULT_ENCODER, CompactEncoder, Encoder, to_input
@@ -320,31 +321,25 @@ def main(argv: list[str] | None = None) -> int:
     """Render views, pretrain, save the frozen-to-be encoder; exit 2 on bad input."""
     from sim.scene import scene_names
 
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m perception.pretrain",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--scenes", nargs="+", default=["train"], help="scene sets or names")
-    parser.add_argument("--views", type=int, default=4000, help="views per scene")
-    parser.add_argument("--epochs", type=int, default=8)
+    parser.add_argument("--views", type=at_least(1), default=4000, help="views per scene")
+    parser.add_argument("--epochs", type=at_least(1), default=8)
     parser.add_argument(
         "--repaint",
-        type=float,
+        type=fraction,
         default=0.75,
         help="fraction of views shown in random looks (sim.appearance)",
     )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=at_least(1), default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/pretrain"), help="work folder")
     parser.add_argument("--encoder-out", type=Path, default=DEFAULT_ENCODER)
     args = parser.parse_args(argv)
-    if args.views < 1 or args.epochs < 1 or args.workers < 1:
-        print("error: --views, --epochs and --workers must be at least 1", file=sys.stderr)
-        return 2
-    if not 0.0 <= args.repaint <= 1.0:
-        print("error: --repaint must lie in [0, 1]", file=sys.stderr)
-        return 2
     try:
         scenes = [name for token in args.scenes for name in scene_names(token)]
     except ValueError as error:

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 import torch
 
-from flight.cli import write_json
+from flight.cli import ArgumentParser, at_least, write_json
 from perception.dataset import Samples, flight_files, load_samples, read_manifest
 from perception.encoders import DEFAULT_ENCODER, ENCODER_KINDS, Encoder, load_encoder, to_input
 from perception.files import file_sha256
@@ -312,7 +312,7 @@ def write_losses(
 
 def main(argv: list[str] | None = None) -> int:
     """Train and save a model; exit 2 on bad input."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m perception.train",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -333,22 +333,18 @@ def main(argv: list[str] | None = None) -> int:
         default=DEFAULT_ENCODER,
         help="encoder checkpoint (for taskonomy_normals the visualpriors normal encoder file)",
     )
-    parser.add_argument("--epochs", type=int, default=40)
+    parser.add_argument("--epochs", type=at_least(1), default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--val-fraction", type=float, default=0.1)
     parser.add_argument(
         "--colour-copies",
-        type=int,
+        type=at_least(0),
         default=COLOUR_COPIES,
         help="recoloured copies of every sample (features cached per copy)",
     )
     args = parser.parse_args(argv)
-    if args.epochs < 1 or not 0.0 < args.val_fraction < 1.0 or args.colour_copies < 0:
-        print(
-            "error: --epochs must be >= 1, --val-fraction in (0, 1), --colour-copies >= 0",
-            file=sys.stderr,
-        )
-        return 2
+    if not 0.0 < args.val_fraction < 1.0:
+        parser.error(f"argument --val-fraction: must lie in (0, 1), got {args.val_fraction}")
     try:
         model = train_model(
             args.data,

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from flight.cli import ArgumentParser, at_least, fraction
 from flight.config import ConfigError
 from flight.frames import quat_to_yaw, world_to_heading, yaw_to_quat
 from flight.interfaces import Policy
@@ -399,27 +400,32 @@ def _round_summary(round_index: int, round_alpha: float, files: list[Path]) -> d
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Command-line arguments of ``tools.datagen``."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m tools.datagen",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--scenes", nargs="+", default=["train"], help="scene sets or names")
     parser.add_argument(
-        "--samples", type=int, default=20_000, help="samples per scene, over all rounds"
+        "--samples", type=at_least(1), default=20_000, help="samples per scene, over all rounds"
     )
     parser.add_argument("--out", type=Path, required=True, help="data folder")
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=at_least(1), default=2)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--rounds", type=int, default=4, help="DAgger rounds (alpha 1 to 0)")
+    parser.add_argument(
+        "--rounds", type=at_least(1), default=4, help="DAgger rounds (alpha 1 to 0)"
+    )
     parser.add_argument(
         "--on-policy-rounds",
-        type=int,
+        type=at_least(0),
         default=0,
         help="further rounds flown by the network alone (may grow on an existing folder)",
     )
     parser.add_argument(
-        "--views-per-step", type=int, default=2, help="extra off-path views labelled per step"
+        "--views-per-step",
+        type=at_least(0),
+        default=2,
+        help="extra off-path views labelled per step",
     )
     parser.add_argument(
         "--network",
@@ -429,16 +435,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "iteration from a model trained elsewhere)",
     )
     parser.add_argument("--encoder", type=Path, help="compact encoder checkpoint")
-    parser.add_argument("--epochs", type=int, default=40, help="decoder epochs per retraining")
+    parser.add_argument(
+        "--epochs", type=at_least(1), default=40, help="decoder epochs per retraining"
+    )
     parser.add_argument(
         "--batch-episodes",
-        type=int,
+        type=at_least(1),
         default=BATCH_EPISODES,
         help="episodes drawn per scene at a time, each flown both ways",
     )
     parser.add_argument(
         "--repaint",
-        type=float,
+        type=fraction,
         default=0.75,
         help="fraction of flights flown in a random look of their scene (sim.appearance)",
     )
@@ -449,17 +457,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Generate the data; exit 2 on bad input."""
     args = parse_args(argv)
-    for flag in ("samples", "workers", "rounds", "epochs", "batch_episodes"):
-        if getattr(args, flag) < 1:
-            print(f"error: --{flag.replace('_', '-')} must be at least 1", file=sys.stderr)
-            return 2
-    for flag in ("views_per_step", "on_policy_rounds"):
-        if getattr(args, flag) < 0:
-            print(f"error: --{flag.replace('_', '-')} must be at least 0", file=sys.stderr)
-            return 2
-    if not 0.0 <= args.repaint <= 1.0:
-        print("error: --repaint must lie in [0, 1]", file=sys.stderr)
-        return 2
     if args.network is not None and not args.network.is_file():
         print(f"error: --network {args.network}: no such model file", file=sys.stderr)
         return 2

@@ -172,6 +172,10 @@ def test_a_given_network_flies_every_round_and_none_is_trained(
 def test_bad_flags_are_named_and_nothing_is_written(
     flags: list[str], named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["--out", str(tmp_path / "data"), *flags]) == 2
+    try:
+        code = main(["--out", str(tmp_path / "data"), *flags])
+    except SystemExit as parser_exit:  # argparse's one-line error
+        code = parser_exit.code
+    assert code == 2
     assert named in capsys.readouterr().err
     assert not (tmp_path / "data").exists()

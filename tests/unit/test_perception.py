@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 import torch
 
 from flight.types import FlatState, Frame, Observation, VehicleState
+from perception import pretrain, train
 from perception.dataset import (
     EXTRA_VIEW,
     FLOWN_BY_EXPERT,
@@ -373,3 +375,28 @@ def test_the_mirror_averaged_policy_is_exactly_mirror_symmetric() -> None:
     assert np.allclose(mirrored.position_m, plain.position_m * [1.0, -1.0, 1.0], atol=1e-5)
     assert np.isclose(mirrored.yaw_rad, -plain.yaw_rad, atol=1e-5)
     assert abs(plain.position_m[1]) > 1e-4 or abs(plain.yaw_rad) > 1e-4  # not trivially zero
+
+
+@pytest.mark.parametrize(
+    ("command", "flags", "named"),
+    [
+        (train.main, ["--data", "x", "--out", "m.pt", "--epochs", "0"], "--epochs"),
+        (train.main, ["--data", "x", "--out", "m.pt", "--val-fraction", "1"], "--val-fraction"),
+        (train.main, ["--data", "x", "--out", "m.pt", "--colour-copies", "-1"], "--colour-copies"),
+        (pretrain.main, ["--views", "zero"], "--views"),
+        (pretrain.main, ["--repaint", "2"], "--repaint"),
+    ],
+)
+def test_bad_training_flags_are_named_in_one_line(
+    command: Callable[[list[str]], int],
+    flags: list[str],
+    named: str,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        command([*flags, "--out", str(tmp_path / "out")] if command is pretrain.main else flags)
+    assert exit_info.value.code == 2
+    error = capsys.readouterr().err
+    assert named in error and len(error.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
