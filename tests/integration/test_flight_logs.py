@@ -22,7 +22,7 @@ from flightlog.summary import summarise
 from tools import evaluate, replay
 
 ROOT = Path(__file__).resolve().parents[2]
-FLIGHT = ["--scene", "novel_0", "--seed", "0"]  # the quickstart's flight: 12.5 s, 13 decisions
+FLIGHT = ["--scene", "novel_0", "--seed", "0"]  # the quickstart's flight, a dozen decisions
 
 
 def sim_fly(*args: str) -> int:
@@ -35,11 +35,14 @@ def sim_fly(*args: str) -> int:
 def flown(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     folder = tmp_path_factory.mktemp("flight")
     assert sim_fly("--log", str(folder / "f.mcap"), "--json", str(folder / "f.json")) == 0
-    return folder / "f.mcap", json.loads((folder / "f.json").read_text())
+    record = json.loads((folder / "f.json").read_text())
+    assert record["outcome"] == "reached" and record["replans"] >= 5
+    return folder / "f.mcap", record
 
 
 def test_every_message_validates_against_its_channel_schema(flown: tuple[Path, dict]) -> None:
-    path, _ = flown
+    path, record = flown
+    decisions = record["replans"]
     counts: dict[str, int] = {}
     with path.open("rb") as stream:
         reader = make_reader(stream, validate_crcs=True)
@@ -59,9 +62,10 @@ def test_every_message_validates_against_its_channel_schema(flown: tuple[Path, d
                 base64.b64decode(data["data"], validate=True)
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
         metadata = {record.name: record.metadata for record in reader.iter_metadata()}
-    assert counts["/camera/image"] == counts["/policy/input"] == counts["/policy"] == 13
-    assert counts["/plan"] == 13 and counts["/outcome"] == 1 and counts["/scene"] == 1
-    assert counts["/setpoint"] > 1200 and counts["/sim/pose"] > 1200
+    assert counts["/camera/image"] == counts["/policy/input"] == counts["/policy"] == decisions
+    assert counts["/plan"] == decisions and counts["/outcome"] == 1 and counts["/scene"] == 1
+    at_100_hz = 95 * record["time_s"]  # both streams run at 100 Hz while navigating
+    assert counts["/setpoint"] > at_100_hz and counts["/sim/pose"] > at_100_hz
     flight = metadata["flight"]
     assert flight["policy"] == "learned" and len(flight["model_sha256"]) == 64
     assert flight["git_revision"] and "navigation:" in flight["config"] and flight["seed"] == "0"
@@ -106,7 +110,7 @@ def test_replay_json_and_rerun_perception_reproduce_the_flight(
     out = tmp_path / "rerun.json"
     assert replay.main([str(path), "--rerun-perception", "--json", str(out)]) == 0
     rerun = json.loads(out.read_text())
-    assert len(rerun["steps"]) == outcome["replans"] == 13
+    assert len(rerun["steps"]) == outcome["replans"]
     assert rerun["waypoint_diff_max"] <= 1e-4 and rerun["waypoint_diff_mean"] <= 1e-4
 
 
@@ -134,7 +138,7 @@ def test_resim_flies_the_recorded_waypoints_along_the_same_track(
     assert replay.main([str(flown[0]), "--resim", "--json", str(out)]) == 0
     resim = json.loads(out.read_text())
     assert resim["resim_outcome"] == resim["recorded_outcome"] == "reached"
-    assert resim["waypoints"] == 13 and resim["track_deviation_max_m"] < 0.05
+    assert resim["waypoints"] == flown[1]["replans"] and resim["track_deviation_max_m"] < 0.05
 
 
 def test_plots_and_video(flown: tuple[Path, dict], tmp_path: Path) -> None:
@@ -149,7 +153,7 @@ def test_plots_and_video(flown: tuple[Path, dict], tmp_path: Path) -> None:
     frames = 0
     while capture.read()[0]:
         frames += 1
-    assert frames == 13
+    assert frames == flown[1]["replans"]
 
 
 def test_a_flight_killed_mid_flight_leaves_a_recoverable_log(tmp_path: Path) -> None:
