@@ -128,7 +128,7 @@ def evaluate(
     episodes = draw_episodes(profile, scenes, count, seed)
     results_path.parent.mkdir(parents=True, exist_ok=True)
     wanted = {_key(dataclasses.asdict(e)) for e in episodes}
-    identity = {"policy": policy_name, "model_sha256": _model_sha256(policy_name, model)}
+    identity = {"policy": policy_name, "model_sha256": model_sha256(policy_name, model)}
     records = [
         r
         for r in _read_jsonl(results_path)
@@ -168,7 +168,7 @@ def evaluate(
     return report
 
 
-def _model_sha256(policy_name: str, model: Path | None) -> str | None:
+def model_sha256(policy_name: str, model: Path | None) -> str | None:
     """The SHA-256 of the learned policy's model file (None for other policies)."""
     if policy_name != "learned":
         return None

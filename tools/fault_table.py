@@ -36,7 +36,7 @@ from sim.episodes import Episode, draw_episodes
 from sim.faults import FAULTS, parse_fault
 from sim.profile import DEFAULT_PROFILE, load_sim_profile
 from sim.scene import load_scene, scene_names
-from tools.evaluate import fly_episode, log_name
+from tools.evaluate import fly_episode, log_name, model_sha256
 from tools.progress import ProgressBar
 
 FAULT_AT_S = 2.0
@@ -319,7 +319,21 @@ def main(argv: list[str] | None = None) -> int:
         )
     sink = args.log_dir / f"{mode}.episodes.jsonl"
     sink.parent.mkdir(parents=True, exist_ok=True)
-    done = [json.loads(line) for line in sink.read_text().splitlines()] if sink.exists() else []
+    try:
+        identity = {
+            "policy": args.policy,
+            "seed": args.seed,
+            "model_sha256": model_sha256(args.policy, args.model),
+        }
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    lines = sink.read_text().splitlines() if sink.exists() else []
+    done = [
+        r
+        for r in map(json.loads, lines)
+        if all(r.get(key) == value for key, value in identity.items())
+    ]  # records of another model or seed are not this table's
     seen = {(r["fault"], r["scene"], r["index"]) for r in done}
     todo = [(k, e) for k in TABLE_FAULTS for e in episodes if (k, e.scene, e.index) not in seen]
     bar = ProgressBar("flights", len(TABLE_FAULTS) * len(episodes), done=len(done))
@@ -333,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
                     raw = fly_in_process(kind, episode, args.policy, args.model, log_dir)
                 else:
                     raw = fly_through_sitl(kind, episode, args.model, log_dir, Path(work))
-                record = judge(raw)
+                record = {**judge(raw), **identity}
                 out.write(json.dumps(record) + "\n")
                 out.flush()
                 records.append(record)
@@ -346,9 +360,8 @@ def main(argv: list[str] | None = None) -> int:
     print(format_rows(rows))
     report = json.loads(args.json.read_text()) if args.json.exists() else {}
     report[mode] = {
-        "policy": args.policy,
+        **identity,
         "scenes": scenes,
-        "seed": args.seed,
         "fault_at_s": FAULT_AT_S,
         "faults": TABLE_FAULTS,
         "table": rows,

@@ -17,6 +17,7 @@ from sim.episode import run_episode
 from sim.policies import make_sim_policy
 from sim.profile import load_sim_profile
 from sim.scene import load_scene
+from tools import fault_table
 from tools.fault_table import DETECTED_AS, FAULT_AT_S, TABLE_FAULTS, spec_at
 
 # A doorway episode of the training scenes that the shipped model flies for over 4 s.
@@ -115,3 +116,28 @@ def test_bad_input_is_one_line_and_a_non_zero_exit(
     err = capsys.readouterr().err
     assert code == 2
     assert err.count("\n") == 1 and "error" in err and message in err, err
+
+
+def test_the_fault_table_resumes_only_its_own_records(tmp_path: Path) -> None:
+    def table(seed: int) -> list[dict]:
+        args = ["--policy", "direct", "--episodes", "1", "--scenes", "train_0"]
+        args += [
+            "--seed",
+            str(seed),
+            "--log-dir",
+            str(tmp_path),
+            "--json",
+            str(tmp_path / "t.json"),
+        ]
+        assert fault_table.main(args) in (0, 1)
+        lines = (tmp_path / "in_process.episodes.jsonl").read_text().splitlines()
+        return [json.loads(line) for line in lines]
+
+    first = table(0)
+    assert len(first) == len(TABLE_FAULTS) and {r["seed"] for r in first} == {0}
+    assert table(0) == first  # resumed: nothing flown again
+    other = table(1)  # another seed's table flies its own episodes
+    assert len(other) == 2 * len(TABLE_FAULTS) and other[: len(first)] == first
+    report = json.loads((tmp_path / "t.json").read_text())["in_process"]
+    assert report["seed"] == 1 and report["policy"] == "direct"
+    assert sum(row["episodes"] for row in report["table"].values()) == len(TABLE_FAULTS)
