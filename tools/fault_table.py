@@ -39,8 +39,8 @@ from sim.scene import load_scene, scene_names
 from tools.evaluate import fly_episode, log_name, model_sha256
 from tools.progress import ProgressBar
 
-FAULT_AT_S = 2.0
-"""Seconds into the navigation at which each fault starts."""
+FAULT_AT_S = 1.0
+"""Seconds into the navigation at which each fault starts (before the shortest flights end)."""
 TABLE_FAULTS = {
     "mocap-dropout": "mocap-dropout",
     "mocap-jump": "mocap-jump:dx=0.5",
