@@ -21,7 +21,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from flight.cli import ArgumentParser, write_json
+from flight.cli import ArgumentParser, at_least, write_json
 from flight.config import ConfigError
 from flightlog.provenance import flight_metadata
 from sim.episode import FlightLogRequest, run_episode, with_time_limit
@@ -206,9 +206,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=["novel"],
         help="scene sets (train, novel), scene names or YAML paths",
     )
-    parser.add_argument("--episodes", type=int, default=200, help="episodes in all")
+    parser.add_argument("--episodes", type=at_least(1), default=200, help="episodes in all")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--workers", type=at_least(1), default=os.cpu_count() or 1)
     parser.add_argument("--config", type=Path, default=DEFAULT_PROFILE)
     parser.add_argument(
         "--model", type=Path, help="model file of the learned policy (default: the shipped one)"
@@ -228,9 +228,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Run the evaluation; exit 2 on bad input."""
     args = parse_args(argv)
-    if args.episodes < 1 or args.workers < 1:
-        print("error: --episodes and --workers must be at least 1", file=sys.stderr)
-        return 2
     try:
         scenes = [name for token in args.scenes for name in scene_names(token)]
         out = args.json or Path("runs") / f"eval-{args.policy}-{'-'.join(args.scenes)}.json"

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from flight.cli import ArgumentParser, write_json
+from flight.cli import ArgumentParser, at_least, write_json
 from flight.hardware_profile import load_flight_profile
 from flightlog.reader import read_log
 from flightlog.summary import events
@@ -287,7 +287,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--episodes", type=int, default=10, help="episodes per fault")
+    parser.add_argument("--episodes", type=at_least(1), default=10, help="episodes per fault")
     parser.add_argument("--scenes", default="train", help="scene set or name (in process)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--policy", default="learned", choices=("learned", "expert", "direct"))
@@ -303,9 +303,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Fly the table; exit 0 if every episode passed, 1 if not, 2 on bad input."""
     args = parse_args(argv)
-    if args.episodes < 1:
-        print("error: --episodes must be at least 1", file=sys.stderr)
-        return 2
     if args.sitl and args.policy != "learned":
         print("error: --sitl flies flight.fly, whose policy is the learned one", file=sys.stderr)
         return 2
