@@ -1,10 +1,11 @@
 """Appearance randomisation of a built scene: training data in many looks of one geometry.
 
 Domain randomisation for the learned policy's data: every visual part of the scene (the
-floor included) is repainted with a texture of one of the *training* style's kinds
-(``TRAIN_KINDS``) whose colours are drawn at random, under a random tint. The held-out
-style's texture kinds and palette are never used, so the novel scene stays unseen.
-Collision geometry is untouched.
+floor included) is repainted with a texture of one of the given kinds (by default the
+*training* style's, ``TRAIN_KINDS``) whose colours are drawn at random, under a random
+tint. ``REPAINT_KINDS`` adds patterns no scene style uses (stripes, mosaic, speckle,
+plaid). The held-out style's texture kinds (``HELD_OUT_KINDS``) and palette are never
+used, so the novel scene stays unseen. Collision geometry is untouched.
 """
 
 from __future__ import annotations
@@ -14,9 +15,11 @@ from collections.abc import Sequence
 import numpy as np
 import pybullet as p
 
-from sim.textures import recoloured_texture_file
+from sim.textures import TEXTURE_KINDS, recoloured_texture_file
 
 TRAIN_KINDS = ("checker", "wood", "tiles", "noise")  # the train style's kinds (sim.scene_gen)
+HELD_OUT_KINDS = ("bricks", "dots", "waves")  # the novel style's kinds (sim.scene_gen)
+REPAINT_KINDS = tuple(kind for kind in TEXTURE_KINDS if kind not in HELD_OUT_KINDS)
 POOL_TEXTURES = 16
 SEEDS_PER_KIND = 256
 TINT_RANGE = (0.6, 1.0)
@@ -29,16 +32,29 @@ class SceneRepainter:
     :meth:`repaint` gives every part a texture from the pool and a tint.
     """
 
-    def __init__(self, client: int, body_ids: Sequence[int], rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        client: int,
+        body_ids: Sequence[int],
+        rng: np.random.Generator,
+        kinds: Sequence[str] = TRAIN_KINDS,
+    ) -> None:
+        """Raises ValueError when ``kinds`` is empty or holds a kind not in ``REPAINT_KINDS``."""
+        refused = [kind for kind in kinds if kind not in REPAINT_KINDS]
+        if refused or not kinds:
+            raise ValueError(
+                f"repaint kinds {refused or '(none)'} not allowed; "
+                f"allowed: {', '.join(REPAINT_KINDS)}"
+            )
         self._client = client
         self._rng = rng
-        kinds = rng.choice(TRAIN_KINDS, POOL_TEXTURES)
+        pool = rng.choice(list(kinds), POOL_TEXTURES)
         seeds = rng.integers(0, SEEDS_PER_KIND, POOL_TEXTURES)
         self._textures = [
             p.loadTexture(
                 str(recoloured_texture_file(str(kind), int(seed))), physicsClientId=client
             )
-            for kind, seed in zip(kinds, seeds, strict=True)
+            for kind, seed in zip(pool, seeds, strict=True)
         ]
         self._parts = [
             (body, int(shape[1]))

@@ -136,6 +136,50 @@ def _waves(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
     return _blend(0.5 + 0.5 * np.sin(2 * np.pi * phase), a, b)
 
 
+def _stripes(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    a, b = _pick(rng, palette, 2)
+    rows, cols = _grid(1)
+    across, along = (int(n) for n in rng.choice([0, 1, 2], 2, replace=False))
+    bands = int(rng.choice([6, 10, 16]))
+    phase = bands * (across * rows + along * cols)
+    return _blend(((phase % 1.0) < rng.uniform(0.3, 0.7)).astype(float), a, b)
+
+
+def _mosaic(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    """Irregular cells of random shades (a periodic Voronoi diagram)."""
+    a, b = _pick(rng, palette, 2)
+    rows, cols = _grid(1)
+    count = int(rng.integers(12, 40))
+    seeds = rng.uniform(0.0, 1.0, (count, 2))
+    nearest = np.full(rows.shape, np.inf)
+    cell = np.zeros(rows.shape, dtype=int)
+    for i, (sy, sx) in enumerate(seeds):
+        dy = np.abs(rows - sy)
+        dx = np.abs(cols - sx)
+        distance = np.hypot(np.minimum(dy, 1 - dy), np.minimum(dx, 1 - dx))
+        closer = distance < nearest
+        nearest[closer], cell[closer] = distance[closer], i
+    return _blend(rng.uniform(0.0, 1.0, count)[cell], a, b)
+
+
+def _speckle(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    """Granite-like grains over a soft tone."""
+    a, b, c = _pick(rng, palette, 3)
+    tone = _blend(_periodic_noise(rng, 3), a, b)
+    grains = _periodic_noise(rng, 96) > rng.uniform(0.6, 0.75)
+    tone[grains] = c
+    return tone
+
+
+def _plaid(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    """Crossing bands of two widths, laid over each other."""
+    a, b = _pick(rng, palette, 2)
+    rows, cols = _grid(int(rng.choice([3, 4, 6])))
+    width = rng.uniform(0.2, 0.45)
+    weight = 0.5 * ((rows % 1.0) < width) + 0.5 * ((cols % 1.0) < width)
+    return _blend(weight, a, b)
+
+
 TEXTURE_KINDS: dict[str, TextureKind] = {
     "checker": TextureKind(
         ((60, 60, 70), (200, 200, 205), (90, 110, 140), (230, 225, 210), (150, 40, 40)), _checker
@@ -159,6 +203,20 @@ TEXTURE_KINDS: dict[str, TextureKind] = {
     ),
     "waves": TextureKind(
         ((70, 140, 70), (230, 120, 40), (250, 220, 170), (35, 90, 60), (180, 210, 120)), _waves
+    ),
+    "stripes": TextureKind(
+        ((70, 90, 110), (225, 215, 190), (120, 30, 35), (200, 210, 220), (45, 45, 45)), _stripes
+    ),
+    "mosaic": TextureKind(
+        ((150, 160, 150), (95, 100, 120), (210, 190, 160), (175, 130, 105), (235, 235, 225)),
+        _mosaic,
+    ),
+    "speckle": TextureKind(
+        ((105, 100, 95), (170, 165, 160), (30, 30, 35), (215, 210, 200), (140, 120, 100)),
+        _speckle,
+    ),
+    "plaid": TextureKind(
+        ((60, 80, 50), (190, 60, 50), (220, 220, 200), (40, 60, 100), (160, 150, 90)), _plaid
     ),
 }
 

@@ -8,7 +8,8 @@ Every step is labelled by the expert, whoever flies. Each step also adds
 (position and heading noise), rendered and labelled by the expert there, so the network
 learns how to come back to the expert's path (not flown). Most flights (``--repaint``)
 are flown in a random look of their scene (``sim.appearance``: the training style's
-texture kinds in random colours), so the network learns shapes rather than paint.
+texture kinds in random colours, or the ``--repaint-kinds`` given), so the network
+learns shapes rather than paint.
 After each round the network is retrained on all rounds so far (``perception.train``,
 without its recoloured copies, which only the final training adds) and flies in the
 next. ``--on-policy-rounds K`` adds K rounds after the decay flown by the network
@@ -60,7 +61,7 @@ from perception.model import load_model
 from perception.policy import LearnedPolicy, use_threads
 from perception.train import train_model
 from planning.expert import ExpertPolicy
-from sim.appearance import SceneRepainter
+from sim.appearance import REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
 from sim.camera import SimCamera
 from sim.episode import with_time_limit
 from sim.episodes import Episode, draw_episodes
@@ -90,6 +91,7 @@ class Flight:
     views_per_step: int
     data_dir: str
     repaint: float = 0.0
+    repaint_kinds: tuple[str, ...] = TRAIN_KINDS
 
     @property
     def name(self) -> str:
@@ -202,7 +204,7 @@ def record_flight(profile: SimProfile, scene: Scene, flight: Flight, network: Po
     with world:
         if rng.random() < flight.repaint:
             bodies = [*world.obstacle_ids, world.physics.floor_id]
-            SceneRepainter(world.physics.client, bodies, rng).repaint()
+            SceneRepainter(world.physics.client, bodies, rng, flight.repaint_kinds).repaint()
         mixture = RecordingMixture(
             expert, network, flight.alpha, world.camera, flight.views_per_step, rng
         )
@@ -274,12 +276,14 @@ def generate(
     repaint: float = 0.0,
     on_policy_rounds: int = 0,
     network: Path | None = None,
+    repaint_kinds: tuple[str, ...] = TRAIN_KINDS,
 ) -> dict[str, Any]:
     """Generate (or resume) the data and the per-round models; the manifest.
 
     Episodes are drawn ``batch_episodes`` per scene at a time until each scene has its
     share of samples in the round. A flight is flown in a random look of its scene
-    (``sim.appearance``) with probability ``repaint``. ``on_policy_rounds`` rounds flown
+    (``sim.appearance``, textures of ``repaint_kinds``) with probability ``repaint``.
+    ``on_policy_rounds`` rounds flown
     by the network alone follow the ``rounds`` of the decay; it may grow between runs.
     With ``network`` every round is flown by that model alone and none is trained.
 
@@ -299,6 +303,8 @@ def generate(
         "batch_episodes": batch_episodes,
         "repaint": repaint,
     }
+    if repaint_kinds != TRAIN_KINDS:  # recorded when not the default, as folders before it
+        settings["repaint_kinds"] = list(repaint_kinds)
     if network is not None:
         settings["network"] = str(network)
         settings["network_sha256"] = file_sha256(network)
@@ -352,6 +358,7 @@ def generate(
                         views_per_step,
                         str(out),
                         repaint,
+                        repaint_kinds,
                     )
                     for episodes in drawn
                     for episode in episodes
@@ -450,6 +457,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=0.75,
         help="fraction of flights flown in a random look of their scene (sim.appearance)",
     )
+    parser.add_argument(
+        "--repaint-kinds",
+        nargs="+",
+        choices=REPAINT_KINDS,
+        default=list(TRAIN_KINDS),
+        metavar="KIND",
+        help=f"texture kinds of the random looks (default: the training style's; "
+        f"allowed: {', '.join(REPAINT_KINDS)})",
+    )
     parser.add_argument("--config", type=Path, default=DEFAULT_PROFILE)
     return parser.parse_args(argv)
 
@@ -478,6 +494,7 @@ def main(argv: list[str] | None = None) -> int:
             args.repaint,
             args.on_policy_rounds,
             args.network,
+            tuple(args.repaint_kinds),
         )
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -165,6 +165,7 @@ def test_a_given_network_flies_every_round_and_none_is_trained(
         (["--samples", "0"], "--samples"),
         (["--views-per-step", "-1"], "--views-per-step"),
         (["--repaint", "1.5"], "--repaint"),
+        (["--repaint-kinds", "checker", "bricks"], "--repaint-kinds"),  # held out
         (["--network", "no-such-model.pt"], "--network no-such-model.pt"),
         (["--scenes", "no_such_scene"], "no_such_scene"),
     ],

@@ -1,10 +1,11 @@
-"""Appearance randomisation: new looks of the same geometry, from the training kinds only."""
+"""Appearance randomisation: new looks of the same geometry, never in the held-out kinds."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from sim.appearance import TRAIN_KINDS, SceneRepainter
+from sim.appearance import HELD_OUT_KINDS, REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
 from sim.profile import load_sim_profile
 from sim.scene import load_scene
 from sim.scene_gen import STYLES
@@ -20,7 +21,17 @@ def test_repainting_uses_only_the_training_style_kinds() -> None:
         return {kind for name in names for kind in getattr(look, name)}
 
     assert set(TRAIN_KINDS) == kinds(train)
-    assert not set(TRAIN_KINDS) & kinds(novel)
+    assert set(HELD_OUT_KINDS) == kinds(novel)
+    assert set(TRAIN_KINDS) < set(REPAINT_KINDS)
+    assert not set(REPAINT_KINDS) & kinds(novel)
+
+
+def test_a_held_out_or_unknown_kind_is_refused() -> None:
+    with SimWorld(load_sim_profile(), load_scene("room"), [0.0, 0.0, 1.0]) as world:
+        bodies = [*world.obstacle_ids, world.physics.floor_id]
+        for kinds in (["tiles", "bricks"], ["no_such_kind"], []):
+            with pytest.raises(ValueError, match="allowed: checker, wood"):
+                SceneRepainter(world.physics.client, bodies, np.random.default_rng(0), kinds)
 
 
 def test_recoloured_textures_are_seeded_and_differ_from_the_palette_ones() -> None:
@@ -30,7 +41,8 @@ def test_recoloured_textures_are_seeded_and_differ_from_the_palette_ones() -> No
     assert not np.array_equal(first, render_texture("tiles", 7))
 
 
-def test_a_repainted_scene_looks_different_and_collides_the_same() -> None:
+@pytest.mark.parametrize("kinds", [TRAIN_KINDS, ("stripes", "mosaic", "speckle", "plaid")])
+def test_a_repainted_scene_looks_different_and_collides_the_same(kinds: tuple[str, ...]) -> None:
     profile = load_sim_profile()
     with SimWorld(profile, load_scene("room"), [0.0, 0.0, 1.0]) as world:
         pose = world.pose_source.latest()
@@ -38,7 +50,7 @@ def test_a_repainted_scene_looks_different_and_collides_the_same() -> None:
         clearance = world.check(0.0, world.vehicle.state())
         distance_m = world.min_clearance_m
         bodies = [*world.obstacle_ids, world.physics.floor_id]
-        SceneRepainter(world.physics.client, bodies, np.random.default_rng(0)).repaint()
+        SceneRepainter(world.physics.client, bodies, np.random.default_rng(0), kinds).repaint()
         after = world.camera.render(pose)[0]
         assert world.check(0.0, world.vehicle.state()) == clearance
         assert world.min_clearance_m == distance_m
