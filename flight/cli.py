@@ -38,6 +38,14 @@ def fraction(text: str) -> float:
     return value
 
 
+def open_fraction(text: str) -> float:
+    """An argument type: a number strictly between 0 and 1."""
+    value = float(text)
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must lie in (0, 1), got {value}")
+    return value
+
+
 def write_json(path: Path, report: Any) -> None:
     """Write a command's report to ``path`` (its folder made if need be) as indented JSON."""
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -382,6 +382,7 @@ def test_the_mirror_averaged_policy_is_exactly_mirror_symmetric() -> None:
     [
         (train.main, ["--data", "x", "--out", "m.pt", "--epochs", "0"], "--epochs"),
         (train.main, ["--data", "x", "--out", "m.pt", "--val-fraction", "1"], "--val-fraction"),
+        (train.main, ["--data", "x", "--out", "m.pt", "--val-fraction", "0"], "--val-fraction"),
         (train.main, ["--data", "x", "--out", "m.pt", "--colour-copies", "-1"], "--colour-copies"),
         (pretrain.main, ["--views", "zero"], "--views"),
         (pretrain.main, ["--repaint", "2"], "--repaint"),
