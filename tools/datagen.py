@@ -283,8 +283,8 @@ def generate(
     Episodes are drawn ``batch_episodes`` per scene at a time until each scene has its
     share of samples in the round. A flight is flown in a random look of its scene
     (``sim.appearance``, textures of ``repaint_kinds``) with probability ``repaint``.
-    ``on_policy_rounds`` rounds flown
-    by the network alone follow the ``rounds`` of the decay; it may grow between runs.
+    ``on_policy_rounds`` rounds flown by the network alone follow the ``rounds`` of the
+    decay; it may grow between runs.
     With ``network`` every round is flown by that model alone and none is trained.
 
     Raises:
@@ -303,7 +303,7 @@ def generate(
         "batch_episodes": batch_episodes,
         "repaint": repaint,
     }
-    if repaint_kinds != TRAIN_KINDS:  # recorded when not the default, as folders before it
+    if repaint_kinds != TRAIN_KINDS:  # only then: folders made before the flag still resume
         settings["repaint_kinds"] = list(repaint_kinds)
     if network is not None:
         settings["network"] = str(network)

@@ -120,15 +120,8 @@ def test_bad_input_is_one_line_and_a_non_zero_exit(
 
 def test_the_fault_table_resumes_only_its_own_records(tmp_path: Path) -> None:
     def table(seed: int) -> list[dict]:
-        args = ["--policy", "direct", "--episodes", "1", "--scenes", "train_0"]
-        args += [
-            "--seed",
-            str(seed),
-            "--log-dir",
-            str(tmp_path),
-            "--json",
-            str(tmp_path / "t.json"),
-        ]
+        args = ["--policy", "direct", "--episodes", "1", "--scenes", "train_0", "--seed", str(seed)]
+        args += ["--log-dir", str(tmp_path), "--json", str(tmp_path / "t.json")]
         assert fault_table.main(args) in (0, 1)
         lines = (tmp_path / "in_process.episodes.jsonl").read_text().splitlines()
         return [json.loads(line) for line in lines]
