@@ -14,6 +14,9 @@ Styles:
     novel: held out: a 2 x 2 grid of rooms wrapped by an L-shaped corridor on the left and
         along the top; 0.2 m walls, 2.4-2.6 m ceilings; bricks, dots and waves textures,
         another palette and a clutter mix with more pillars and poles.
+    enfilade: the train style, except that 1 to all-but-one of the rooms have no door to
+        the corridor and open only into a neighbouring room (extra training variety:
+        routes through one room into another).
 
 The named scene sets (:data:`sim.scene.SCENE_SETS`) are generated from fixed seeds;
 ``python -m tools.make_scenes`` writes them to ``configs/scenes/``.
@@ -21,6 +24,7 @@ The named scene sets (:data:`sim.scene.SCENE_SETS`) are generated from fixed see
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Callable
@@ -48,7 +52,7 @@ from sim.scene import (
     scene_to_yaml,
 )
 
-Style = Literal["train", "novel"]
+Style = Literal["train", "novel", "enfilade"]
 Rect = tuple[float, float, float, float]
 """x0, y0, x1, y1."""
 Furniture = Box | Table | Shelf | Pillar | Pole
@@ -120,7 +124,8 @@ def _u(rng: np.random.Generator, low: float, high: float) -> float:
     return round(float(rng.uniform(low, high)), 2)
 
 
-def _train_layout(rng: np.random.Generator) -> _Layout:
+def _row_of_rooms(rng: np.random.Generator) -> tuple[list[_Cell], list[_Cell]]:
+    """The train template's cells: 2-3 rooms in a row and the L-shaped corridor."""
     corridor_m = _u(rng, 1.5, 1.8)
     count = int(rng.choice([2, 3]))
     widths = [_u(rng, 3.0, 3.4) if count == 3 else _u(rng, 3.6, 5.0) for _ in range(count)]
@@ -136,13 +141,39 @@ def _train_layout(rng: np.random.Generator) -> _Layout:
         _Cell("corridor_0", "corridor", (0.0, 0.0, right, corridor_m)),
         _Cell("corridor_1", "corridor", (edges[-1], corridor_m, right, top)),
     ]
+    return rooms, corridors
+
+
+_CORRIDOR_LEGS = frozenset({frozenset({"corridor_0", "corridor_1"})})
+
+
+def _train_layout(rng: np.random.Generator) -> _Layout:
+    rooms, corridors = _row_of_rooms(rng)
     doors = [(room.name, "corridor_0") for room in rooms]
     if rng.random() < 0.7:
         doors.append((rooms[-1].name, "corridor_1"))
     doors += [(a.name, b.name) for a, b in itertools.pairwise(rooms) if rng.random() < 0.4]
-    return _Layout(
-        tuple(rooms + corridors), frozenset({frozenset({"corridor_0", "corridor_1"})}), tuple(doors)
-    )
+    return _Layout(tuple(rooms + corridors), _CORRIDOR_LEGS, tuple(doors))
+
+
+def _enfilade_layout(rng: np.random.Generator) -> _Layout:
+    """The train template, but some rooms open only into a neighbouring room."""
+    rooms, corridors = _row_of_rooms(rng)
+    count = len(rooms)
+    inner = set(rng.choice(count, int(rng.integers(1, count)), replace=False).tolist())
+    doors = [(rooms[i].name, "corridor_0") for i in range(count) if i not in inner]
+    if count - 1 not in inner and rng.random() < 0.7:
+        doors.append((rooms[-1].name, "corridor_1"))
+    linked = [rng.random() < 0.4 for _ in range(count - 1)]
+    for i in sorted(inner):
+        outer = [j for j in range(count) if j not in inner]
+        nearest = min(abs(j - i) for j in outer)
+        j = int(rng.choice([j for j in outer if abs(j - i) == nearest]))
+        step = 1 if j > i else -1
+        for k in range(i, j, step):
+            linked[min(k, k + step)] = True
+    doors += [(rooms[k].name, rooms[k + 1].name) for k in range(count - 1) if linked[k]]
+    return _Layout(tuple(rooms + corridors), _CORRIDOR_LEGS, tuple(doors))
 
 
 def _novel_layout(rng: np.random.Generator) -> _Layout:
@@ -170,7 +201,7 @@ def _novel_layout(rng: np.random.Generator) -> _Layout:
     extra = [pair for pair in (("room_0", "room_1"), ("room_1", "room_3")) if rng.random() < 0.4]
     return _Layout(
         tuple(rooms + corridors),
-        frozenset({frozenset({"corridor_0", "corridor_1"})}),
+        _CORRIDOR_LEGS,
         tuple(doors + extra),
     )
 
@@ -242,6 +273,7 @@ STYLES: dict[str, _StyleSpec] = {
         ducts_per_leg=(1, 2),
     ),
 }
+STYLES["enfilade"] = dataclasses.replace(STYLES["train"], layout=_enfilade_layout)
 
 
 def generate_scene(seed: int, style: Style = "train", name: str | None = None) -> Scene:
@@ -249,7 +281,7 @@ def generate_scene(seed: int, style: Style = "train", name: str | None = None) -
 
     Args:
         seed: the seed.
-        style: ``train`` or ``novel`` (see the module docstring).
+        style: ``train``, ``novel`` or ``enfilade`` (see the module docstring).
         name: the scene's name (default ``<style>-<seed>``).
 
     Raises:

@@ -15,8 +15,9 @@ without its recoloured copies, which only the final training adds) and flies in 
 next. ``--on-policy-rounds K`` adds K rounds after the decay flown by the network
 alone, each with the same share of samples (DAgger's later iterations); raising K on
 an existing folder extends it with new rounds. ``--network MODEL`` starts from a model
-trained elsewhere (for instance on several folders): every round is flown by it alone
-and no model is trained between rounds (one further DAgger iteration).
+trained elsewhere (for instance on several folders): every round is flown by it alone,
+or mixed with the expert at ``--network-alpha``, and no model is trained between rounds
+(one further DAgger iteration).
 
 Episodes are drawn per scene with the evaluation's sampler (``sim.episodes``, seeds
 apart from the evaluation's) and each is flown both ways, start to goal and back; a
@@ -277,6 +278,7 @@ def generate(
     on_policy_rounds: int = 0,
     network: Path | None = None,
     repaint_kinds: tuple[str, ...] = TRAIN_KINDS,
+    network_alpha: float = 0.0,
 ) -> dict[str, Any]:
     """Generate (or resume) the data and the per-round models; the manifest.
 
@@ -285,7 +287,8 @@ def generate(
     (``sim.appearance``, textures of ``repaint_kinds``) with probability ``repaint``.
     ``on_policy_rounds`` rounds flown by the network alone follow the ``rounds`` of the
     decay; it may grow between runs.
-    With ``network`` every round is flown by that model alone and none is trained.
+    With ``network`` every round is flown by that model, mixed with the expert at
+    ``network_alpha`` (0: the model alone), and none is trained.
 
     Raises:
         ValueError: ``out`` holds data made with other settings.
@@ -308,6 +311,8 @@ def generate(
     if network is not None:
         settings["network"] = str(network)
         settings["network_sha256"] = file_sha256(network)
+        if network_alpha:  # only then: folders made before the flag still resume
+            settings["network_alpha"] = network_alpha
     manifest = read_manifest(out)
     if manifest and manifest.get("settings") != settings:
         raise ValueError(
@@ -332,7 +337,7 @@ def generate(
     ) as pool:
         for round_index in range(total_rounds):
             model = out / "models" / f"round_{round_index - 1}.pt" if round_index else network
-            round_alpha = 0.0 if network is not None else alpha(round_index, rounds)
+            round_alpha = network_alpha if network is not None else alpha(round_index, rounds)
             counts = {
                 scene: count_samples(
                     sorted((out / f"round_{round_index}" / folders[scene]).glob("*.npz"))
@@ -441,6 +446,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="fly every round with this model alone and train none (a further DAgger "
         "iteration from a model trained elsewhere)",
     )
+    parser.add_argument(
+        "--network-alpha",
+        type=fraction,
+        default=0.0,
+        help="with --network: fly the expert's waypoint at this fraction of the steps",
+    )
     parser.add_argument("--encoder", type=Path, help="compact encoder checkpoint")
     parser.add_argument(
         "--epochs", type=at_least(1), default=40, help="decoder epochs per retraining"
@@ -476,6 +487,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.network is not None and not args.network.is_file():
         print(f"error: --network {args.network}: no such model file", file=sys.stderr)
         return 2
+    if args.network_alpha and args.network is None:
+        print("error: --network-alpha needs --network MODEL", file=sys.stderr)
+        return 2
     try:
         scenes = [name for token in args.scenes for name in scene_names(token)]
         load_sim_profile(args.config)
@@ -495,6 +509,7 @@ def main(argv: list[str] | None = None) -> int:
             args.on_policy_rounds,
             args.network,
             tuple(args.repaint_kinds),
+            args.network_alpha,
         )
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

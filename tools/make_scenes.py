@@ -3,8 +3,9 @@
 Writes ``configs/scenes/<name>.yaml`` for every scene of every set in
 :data:`sim.scene.SCENE_SETS`, each from its fixed seed and its set's style
 (:func:`sim.scene_gen.named_scene_params`). With ``--extra FIRST LAST --out DIR`` it
-writes more train-style scenes instead, ``DIR/extra_I.yaml`` from seed ``100 + I`` for
-each I from FIRST to LAST (more scene variety for ``tools.datagen``).
+writes more training scenes instead, ``DIR/extra_I.yaml`` from seed ``100 + I`` for
+each I from FIRST to LAST (more scene variety for ``tools.datagen``), in the train style
+or, with ``--style enfilade``, as ``DIR/enfilade_I.yaml`` in the enfilade style.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from sim.scene_gen import generated_yaml, named_scene_params
 
 EXTRA_SEED_BASE = 100
 """``extra_I`` is generated from seed ``EXTRA_SEED_BASE + I`` (the train set uses 100-103)."""
+EXTRA_STYLES = ("train", "enfilade")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,6 +26,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog="python -m tools.make_scenes", description=__doc__)
     parser.add_argument("--extra", nargs=2, type=int, metavar=("FIRST", "LAST"))
     parser.add_argument("--out", type=Path, help="folder of the --extra scenes")
+    parser.add_argument(
+        "--style",
+        choices=EXTRA_STYLES,
+        default="train",
+        help="style of the --extra scenes (never the held-out novel style)",
+    )
     args = parser.parse_args(argv)
     if args.extra is None:
         jobs = [
@@ -36,8 +44,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.out is None or not 4 <= first <= last:
             parser.error("--extra FIRST LAST needs --out DIR and 4 <= FIRST <= LAST")
         args.out.mkdir(parents=True, exist_ok=True)
+        prefix = "extra" if args.style == "train" else args.style
         jobs = [
-            (args.out / f"extra_{i}.yaml", EXTRA_SEED_BASE + i, "train", f"extra_{i}")
+            (args.out / f"{prefix}_{i}.yaml", EXTRA_SEED_BASE + i, args.style, f"{prefix}_{i}")
             for i in range(first, last + 1)
         ]
     for path, seed, style, name in jobs:

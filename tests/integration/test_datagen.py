@@ -159,6 +159,22 @@ def test_a_given_network_flies_every_round_and_none_is_trained(
         run(fresh, encoder, rounds=1, network=out / "models" / "round_0.pt")
 
 
+def test_a_given_network_mixed_with_the_expert_flies_both(
+    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path
+) -> None:
+    out, encoder, _ = generated
+    network = out / "models" / "round_1.pt"
+    mixed = tmp_path / "mixed"
+    manifest = run(mixed, encoder, rounds=1, network=network, network_alpha=0.5)
+    (row,) = manifest["rounds"]  # type: ignore[misc]
+    assert row["alpha"] == 0.5
+    by = np.concatenate([read_flight(path)["flown_by"] for path in flight_files(mixed)])
+    assert FLOWN_BY_EXPERT in by.tolist() and FLOWN_BY_NETWORK in by.tolist()
+    settings = manifest["settings"]
+    assert isinstance(settings, dict) and settings["network_alpha"] == 0.5
+    assert not (mixed / "models").exists()
+
+
 @pytest.mark.parametrize(
     ("flags", "named"),
     [
@@ -167,6 +183,8 @@ def test_a_given_network_flies_every_round_and_none_is_trained(
         (["--repaint", "1.5"], "--repaint"),
         (["--repaint-kinds", "checker", "bricks"], "--repaint-kinds"),  # held out
         (["--network", "no-such-model.pt"], "--network no-such-model.pt"),
+        (["--network-alpha", "0.5"], "--network-alpha needs --network"),
+        (["--network-alpha", "2"], "--network-alpha"),
         (["--scenes", "no_such_scene"], "no_such_scene"),
     ],
 )

@@ -15,7 +15,7 @@ from flight.camera_config import CameraConfig
 from flight.types import Pose
 from sim.camera import SimCamera
 from sim.scene import SCENE_SETS, SCENES_DIR, Scene, build_scene, load_scene
-from sim.scene_gen import generate_scene, generated_yaml, named_scene_params
+from sim.scene_gen import _enfilade_layout, generate_scene, generated_yaml, named_scene_params
 from sim.textures import TEXTURE_KINDS, parse_procedural
 
 NAMED = [name for names in SCENE_SETS.values() for name in names]
@@ -217,3 +217,39 @@ def test_make_scenes_writes_extra_train_scenes_from_their_seeds(tmp_path: Path) 
     with pytest.raises(SystemExit) as refused:
         make_scenes.main(["--extra", "2", "5", "--out", str(tmp_path)])  # 100-103: the train set
     assert refused.value.code == 2
+
+
+def test_make_scenes_writes_enfilade_scenes_whose_inner_rooms_open_into_a_neighbour(
+    tmp_path: Path,
+) -> None:
+    from tools import make_scenes
+
+    assert (
+        make_scenes.main(["--extra", "20", "20", "--style", "enfilade", "--out", str(tmp_path)])
+        == 0
+    )
+    assert (tmp_path / "enfilade_20.yaml").read_text() == generated_yaml(
+        120, "enfilade", "enfilade_20"
+    )
+    assert load_scene(tmp_path / "enfilade_20.yaml").name == "enfilade_20"
+    with pytest.raises(SystemExit) as refused:
+        make_scenes.main(["--extra", "20", "20", "--style", "novel", "--out", str(tmp_path)])
+    assert refused.value.code == 2
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_an_enfilade_layout_has_inner_rooms_reached_through_outer_ones(seed: int) -> None:
+    layout = _enfilade_layout(np.random.default_rng(seed))
+    rooms = {cell.name for cell in layout.cells if cell.kind == "room"}
+    outer = {a for pair in layout.doors for a in pair if a in rooms and set(pair) - rooms}
+    assert outer and outer != rooms  # some rooms have no corridor door, some do
+    reached, frontier = set(outer), list(outer)
+    while frontier:
+        room = frontier.pop()
+        for pair in layout.doors:
+            if room in pair:
+                other = pair[1] if pair[0] == room else pair[0]
+                if other in rooms and other not in reached:
+                    reached.add(other)
+                    frontier.append(other)
+    assert reached == rooms
