@@ -164,9 +164,9 @@ def _enfilade_layout(rng: np.random.Generator) -> _Layout:
     doors = [(rooms[i].name, "corridor_0") for i in range(count) if i not in inner]
     if count - 1 not in inner and rng.random() < 0.7:
         doors.append((rooms[-1].name, "corridor_1"))
-    linked = [rng.random() < 0.4 for _ in range(count - 1)]
-    for i in sorted(inner):
-        outer = [j for j in range(count) if j not in inner]
+    linked = [rng.random() < 0.4 for _ in range(count - 1)]  # doors between neighbours
+    outer = [j for j in range(count) if j not in inner]
+    for i in sorted(inner):  # link each inner room to its nearest outer room
         nearest = min(abs(j - i) for j in outer)
         j = int(rng.choice([j for j in outer if abs(j - i) == nearest]))
         step = 1 if j > i else -1
