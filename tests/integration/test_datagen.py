@@ -140,39 +140,25 @@ def test_on_policy_rounds_extend_a_finished_run(
     assert alpha(2, 2) == 0.0 and alpha(5, 2) == 0.0
 
 
-def test_a_given_network_flies_every_round_and_none_is_trained(
-    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path
+@pytest.mark.parametrize("network_alpha", [0.0, 0.5])
+def test_a_given_network_flies_every_round_with_the_expert_at_its_alpha_and_none_is_trained(
+    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path, network_alpha: float
 ) -> None:
     out, encoder, _ = generated
     network = out / "models" / "round_1.pt"
     fresh = tmp_path / "iteration"
-    manifest = run(fresh, encoder, rounds=1, network=network)
+    manifest = run(fresh, encoder, rounds=1, network=network, network_alpha=network_alpha)
     (row,) = manifest["rounds"]  # type: ignore[misc]
-    assert row["alpha"] == 0.0 and row["model"] == str(network)
+    assert row["alpha"] == network_alpha and row["model"] == str(network)
     assert row["flown_by_network"] > 0 and row["samples"] >= 12
     by = np.concatenate([read_flight(path)["flown_by"] for path in flight_files(fresh)])
-    assert FLOWN_BY_EXPERT not in by.tolist()
+    assert (FLOWN_BY_EXPERT in by.tolist()) == (network_alpha > 0)
     assert not (fresh / "models").exists()
     settings = manifest["settings"]
     assert isinstance(settings, dict) and settings["network"] == str(network)
+    assert settings.get("network_alpha") == (network_alpha or None)  # recorded only when set
     with pytest.raises(ValueError, match="other settings"):
         run(fresh, encoder, rounds=1, network=out / "models" / "round_0.pt")
-
-
-def test_a_given_network_mixed_with_the_expert_flies_both(
-    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path
-) -> None:
-    out, encoder, _ = generated
-    network = out / "models" / "round_1.pt"
-    mixed = tmp_path / "mixed"
-    manifest = run(mixed, encoder, rounds=1, network=network, network_alpha=0.5)
-    (row,) = manifest["rounds"]  # type: ignore[misc]
-    assert row["alpha"] == 0.5
-    by = np.concatenate([read_flight(path)["flown_by"] for path in flight_files(mixed)])
-    assert FLOWN_BY_EXPERT in by.tolist() and FLOWN_BY_NETWORK in by.tolist()
-    settings = manifest["settings"]
-    assert isinstance(settings, dict) and settings["network_alpha"] == 0.5
-    assert not (mixed / "models").exists()
 
 
 @pytest.mark.parametrize(
