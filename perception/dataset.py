@@ -20,7 +20,16 @@ sample (N of them, one per decision step and per extra view):
   2 for an extra view rendered beside the flown pose (not flown);
 - ``step`` (N,) int32: the decision step within the flight;
 
-and per flight the scalars ``scene``, ``episode`` (``BBB-IIII-D``), ``seed`` and ``round``.
+the state each label was computed at (float64, world frame), so that a flight can be
+labelled again offline by another expert (``tools.relabel``):
+
+- ``position_m`` (N, 3) and ``quat_xyzw`` (N, 4): the pose the sample was seen from;
+- ``plan_start`` (N, 14): the setpoint state the expert planned from, as
+  ``[position 3, velocity 3, acceleration 3, jerk 3, yaw, yaw rate]``;
+
+and per flight the scalars ``scene``, ``episode`` (``BBB-IIII-D``), ``seed`` and ``round``
+and the goal ``goal_m`` (3,). Flights written before the state was stored lack the state
+arrays and ``goal_m``; they train as well but cannot be relabelled.
 """
 
 from __future__ import annotations
@@ -32,6 +41,8 @@ from typing import Any
 
 import numpy as np
 
+from flight.types import FlatState
+
 SAMPLE_DTYPES: dict[str, type[np.generic]] = {
     "image": np.uint8,
     "goal_heading_m": np.float32,
@@ -42,6 +53,12 @@ SAMPLE_DTYPES: dict[str, type[np.generic]] = {
     "step": np.int32,
 }
 SAMPLE_ARRAYS = tuple(SAMPLE_DTYPES)
+STATE_DTYPES: dict[str, type[np.generic]] = {
+    "position_m": np.float64,
+    "quat_xyzw": np.float64,
+    "plan_start": np.float64,
+}
+STATE_ARRAYS = tuple(STATE_DTYPES)
 FLOWN_BY_EXPERT, FLOWN_BY_NETWORK, EXTRA_VIEW = 0, 1, 2
 MANIFEST = "manifest.json"
 
@@ -51,21 +68,42 @@ def flight_path(data_dir: Path, round_index: int, scene: str, episode: str) -> P
     return Path(data_dir) / f"round_{round_index}" / scene / f"{episode}.npz"
 
 
+def plan_start_row(start: FlatState) -> np.ndarray:
+    """A plan start as a ``plan_start`` row (14,)."""
+    vectors = (start.position_m, start.velocity_mps, start.acceleration_mps2, start.jerk_mps3)
+    return np.concatenate([*vectors, [start.yaw_rad, start.yaw_rate_radps]])
+
+
+def plan_start_from_row(row: np.ndarray) -> FlatState:
+    """The plan start of a ``plan_start`` row (14,); snap and yaw acceleration are zero."""
+    return FlatState(
+        row[0:3],
+        row[3:6],
+        row[6:9],
+        row[9:12],
+        yaw_rad=float(row[12]),
+        yaw_rate_radps=float(row[13]),
+    )
+
+
 def write_flight(path: Path, samples: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
     """Write one flight atomically (a temporary file renamed into place).
+
+    The state arrays (:data:`STATE_ARRAYS`) are optional, but all or none.
 
     Raises:
         ValueError: an array is missing or the arrays disagree in length.
     """
-    missing = [name for name in SAMPLE_ARRAYS if name not in samples]
+    names = [*SAMPLE_ARRAYS, *(STATE_ARRAYS if any(n in samples for n in STATE_ARRAYS) else ())]
+    missing = [name for name in names if name not in samples]
     if missing:
         raise ValueError(f"flight samples lack {', '.join(missing)}")
-    lengths = {len(samples[name]) for name in SAMPLE_ARRAYS}
+    lengths = {len(samples[name]) for name in names}
     if len(lengths) != 1:
         raise ValueError(f"flight arrays differ in length: {sorted(lengths)}")
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.npz")
-    arrays: dict[str, Any] = {name: samples[name] for name in SAMPLE_ARRAYS}
+    arrays: dict[str, Any] = {name: samples[name] for name in names}
     arrays.update({key: np.asarray(value) for key, value in meta.items()})
     np.savez_compressed(tmp, **arrays)
     tmp.replace(path)

@@ -14,8 +14,12 @@ from the current state with the batched min-snap and scored with
   descent of the geodesic field.
 
 Candidates whose trajectory comes closer to an obstacle than ``min_clearance_m`` are
-infeasible; the lowest-cost feasible candidate wins. Staying put (braking to the current
-position) is always a candidate; if nothing is feasible the clearest candidate wins.
+infeasible; the lowest-cost feasible candidate wins. With ``preferred_clearance_m`` the
+winner is drawn first from the roomy candidates, those that keep that clearance and
+still make at least half the best feasible progress; only when there is none does the
+tighter margin apply (a wide berth through doors, the narrow one under tables).
+Staying put (braking to the current position) is always a candidate; if nothing is
+feasible the clearest candidate wins.
 """
 
 from __future__ import annotations
@@ -46,6 +50,8 @@ class ExpertConfig:
         heading_weight: l3, weight of ``J_angle``.
         cutoff_m: d_cutoff, clearance below which ``J_obs`` grows.
         min_clearance_m: clearance below which a candidate is infeasible.
+        preferred_clearance_m: clearance the winner keeps where a roomy candidate makes
+            at least half the best feasible progress (None: no preference).
         lookahead_m: arc lengths along the A* path where candidates are centred.
         samples_per_anchor: random candidates drawn around each anchor.
         sample_spread_m: standard deviation of those draws per axis.
@@ -57,6 +63,7 @@ class ExpertConfig:
     heading_weight: float = 0.2
     cutoff_m: float = 0.4
     min_clearance_m: float = 0.15
+    preferred_clearance_m: float | None = None
     lookahead_m: tuple[float, ...] = (0.5, 0.9, 1.3)
     samples_per_anchor: int = 48
     sample_spread_m: float = 0.25
@@ -69,6 +76,9 @@ class ExpertConfig:
             raise ValueError("samples_per_anchor must be >= 0 and trajectory_samples >= 2")
         if self.cutoff_m <= 0 or self.sample_spread_m < 0:
             raise ValueError("cutoff_m must be positive and sample_spread_m non-negative")
+        preferred = self.preferred_clearance_m
+        if preferred is not None and preferred <= self.min_clearance_m:
+            raise ValueError("preferred_clearance_m must be above min_clearance_m")
 
 
 @dataclass(frozen=True)
@@ -157,15 +167,27 @@ class ExpertPolicy:
         targets = np.vstack([np.column_stack([targets, headings]), stay])
         scores = self.score(start, targets, field)
         self.last_scores = scores
-        feasible_total = np.where(scores.feasible, scores.total, np.inf)
-        best = (
-            int(np.argmin(feasible_total))
-            if scores.feasible.any()
-            else int(np.argmax(scores.min_clearance_m))
-        )
+        best = self._choose(scores)
         chosen = scores.targets[best]
         offset = world_to_heading(chosen[:3] - position, yaw_rad)
         return Waypoint(offset, float(wrap_angle(chosen[3] - yaw_rad)))
+
+    def _choose(self, scores: CandidateScores) -> int:
+        """Index of the winning candidate (see the module docstring)."""
+        if not scores.feasible.any():
+            return int(np.argmax(scores.min_clearance_m))
+        allowed = scores.feasible
+        preferred = self._config.preferred_clearance_m
+        if preferred is not None:
+            best_progress = scores.progress_cost[scores.feasible].min()
+            roomy = (
+                scores.feasible
+                & (scores.min_clearance_m >= preferred)
+                & (scores.progress_cost <= 0.5 * min(best_progress, 0.0))
+            )
+            if roomy.any():
+                allowed = roomy
+        return int(np.argmin(np.where(allowed, scores.total, np.inf)))
 
     def score(self, start: FlatState, targets: np.ndarray, field: ScalarField) -> CandidateScores:
         """Plan and score candidate targets ``[x, y, z, yaw]`` (N, 4), world frame."""

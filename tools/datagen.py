@@ -49,9 +49,11 @@ from perception.dataset import (
     FLOWN_BY_EXPERT,
     FLOWN_BY_NETWORK,
     SAMPLE_DTYPES,
+    STATE_DTYPES,
     count_samples,
     flight_path,
     load_samples,
+    plan_start_row,
     read_manifest,
     write_flight,
     write_manifest,
@@ -130,7 +132,7 @@ class RecordingMixture:
         self._views = views_per_step
         self._rng = rng
         self._step = 0
-        self.samples: dict[str, list[Any]] = {name: [] for name in SAMPLE_DTYPES}
+        self.samples: dict[str, list[Any]] = {name: [] for name in SAMPLE_DTYPES | STATE_DTYPES}
 
     def propose(self, observation: Observation) -> Waypoint:
         """The expert's or the network's waypoint; the expert's is recorded either way."""
@@ -155,6 +157,9 @@ class RecordingMixture:
         self.samples["expert_waypoint"].append(label.as_array())
         self.samples["flown_by"].append(by)
         self.samples["step"].append(self._step)
+        self.samples["position_m"].append(observation.state.position_m)
+        self.samples["quat_xyzw"].append(observation.state.quat_xyzw)
+        self.samples["plan_start"].append(plan_start_row(observation.plan_start))
 
     def _extra_view(self, observation: Observation) -> None:
         """Render and label the view from a pose near the flown one (if it is clear)."""
@@ -213,11 +218,12 @@ def record_flight(profile: SimProfile, scene: Scene, flight: Flight, network: Po
             world.vehicle, world.camera, world.clock, mixture, profile.navigation, [world.check]
         )
         loop.fly_to(goal)
+    dtypes = SAMPLE_DTYPES | STATE_DTYPES
     samples = {
-        name: np.asarray(values, dtype=SAMPLE_DTYPES[name])
-        for name, values in mixture.samples.items()
+        name: np.asarray(values, dtype=dtypes[name]) for name, values in mixture.samples.items()
     }
     meta = {
+        "goal_m": np.asarray(goal, dtype=np.float64),
         "scene": scene.name,
         "episode": flight.name,
         "seed": seed,

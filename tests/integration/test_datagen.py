@@ -1,4 +1,5 @@
-"""DAgger data generation end to end in a small scene: rounds, labels, models, resuming."""
+"""DAgger data generation end to end in a small scene: rounds, labels, models, resuming,
+and labelling a folder again offline (``tools.relabel``)."""
 
 from __future__ import annotations
 
@@ -13,12 +14,16 @@ from perception.dataset import (
     EXTRA_VIEW,
     FLOWN_BY_EXPERT,
     FLOWN_BY_NETWORK,
+    STATE_ARRAYS,
     flight_files,
     read_flight,
     read_manifest,
+    write_flight,
 )
 from perception.encoders import CompactEncoder
 from perception.model import load_model
+from sim.profile import DEFAULT_PROFILE
+from tools import relabel
 from tools.datagen import alpha, generate, main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -184,3 +189,73 @@ def test_bad_flags_are_named_and_nothing_is_written(
     assert code == 2
     assert named in capsys.readouterr().err
     assert not (tmp_path / "data").exists()
+
+
+def test_relabelling_with_the_recording_expert_gives_back_every_label(
+    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path
+) -> None:
+    out, _, _ = generated
+    copy = tmp_path / "same"
+    assert relabel.main(["--data", str(out), "--out", str(copy), "--workers", "1"]) == 0
+    assert [p.relative_to(copy) for p in flight_files(copy)] == [
+        p.relative_to(out) for p in flight_files(out)
+    ]
+    for path in flight_files(out):
+        original, again = read_flight(path), read_flight(copy / path.relative_to(out))
+        assert set(again) == set(original)
+        for key, value in original.items():
+            if key == "expert_waypoint":
+                np.testing.assert_allclose(again[key], value, atol=1e-5)
+            else:
+                assert np.array_equal(again[key], value), key
+    stamps = {path: path.stat().st_mtime_ns for path in flight_files(copy)}
+    assert relabel.relabel(out, copy, DEFAULT_PROFILE, workers=1) == 0  # resumed: all done
+    assert {path: path.stat().st_mtime_ns for path in flight_files(copy)} == stamps
+
+
+def test_another_expert_changes_the_labels_and_nothing_else(
+    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path
+) -> None:
+    out, _, _ = generated
+    profile = tmp_path / "near.yaml"
+    text = DEFAULT_PROFILE.read_text()
+    for line in ("  lookahead_m: [0.5, 0.9, 1.3]", "  sample_spread_m: 0.25"):
+        assert line in text
+    text = text.replace("  lookahead_m: [0.5, 0.9, 1.3]", "  lookahead_m: [0.3]")
+    profile.write_text(text.replace("  sample_spread_m: 0.25", "  sample_spread_m: 0.05"))
+    near = tmp_path / "near"
+    assert relabel.relabel(out, near, profile, workers=1) == len(flight_files(out))
+    recorded_m, near_m = [], []
+    for path in flight_files(out):
+        original, again = read_flight(path), read_flight(near / path.relative_to(out))
+        assert np.array_equal(again["image"], original["image"])
+        assert np.array_equal(again["goal_heading_m"], original["goal_heading_m"])
+        recorded_m.append(np.linalg.norm(original["expert_waypoint"][:, :3], axis=1))
+        near_m.append(np.linalg.norm(again["expert_waypoint"][:, :3], axis=1))
+    recorded, nearer = np.concatenate(recorded_m), np.concatenate(near_m)
+    moving = (recorded > 0.1) & (nearer > 0.1)  # not braking or turning on the spot
+    assert moving.sum() >= 10
+    assert np.median(nearer[moving]) < np.median(recorded[moving]) - 0.4
+    assert read_manifest(near)["relabelled"] == {"from": str(out), "config": str(profile)}
+
+
+def test_flights_without_a_recorded_state_are_refused_by_name(
+    generated: tuple[Path, Path, dict[str, object]],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    out, _, _ = generated
+    old = tmp_path / "old"
+    path = flight_files(out)[0]
+    flight = read_flight(path)
+    recorded_state = (*STATE_ARRAYS, "goal_m")
+    arrays = {k: v for k, v in flight.items() if isinstance(v, np.ndarray)}
+    meta = {k: v for k, v in flight.items() if k not in arrays}
+    arrays = {k: v for k, v in arrays.items() if k not in recorded_state}
+    old_path = old / path.relative_to(out)
+    write_flight(old_path, arrays, meta)
+    code = relabel.main(["--data", str(old), "--out", str(tmp_path / "new"), "--workers", "1"])
+    assert code == 2
+    error = capsys.readouterr().err
+    assert str(old_path) in error and "plan_start" in error
+    assert not (tmp_path / "new").exists()

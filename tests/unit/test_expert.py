@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flight.types import FlatState, Observation, VehicleState
+from flight.frames import heading_to_world
+from flight.types import FlatState, Observation, VehicleState, Waypoint
 from planning.expert import ExpertConfig, ExpertMaps, ExpertPolicy
 from planning.fields import GoalFieldCache, signed_distance
 from planning.minsnap import MotionLimits
@@ -115,3 +116,30 @@ def test_with_the_path_behind_it_turns_in_place(maps: ExpertMaps) -> None:
     waypoint = expert(maps).propose(observe(START, np.pi, GOAL))
     assert np.linalg.norm(waypoint.position_m) == 0.0
     assert abs(waypoint.yaw_rad) > np.pi / 2
+
+
+def chosen_target(position: np.ndarray, yaw_rad: float, waypoint: Waypoint) -> np.ndarray:
+    """The world-frame target ``[x, y, z, yaw]`` of a waypoint proposed at a pose."""
+    offset = heading_to_world(waypoint.position_m, yaw_rad)
+    return np.append(position + offset, yaw_rad + waypoint.yaw_rad)
+
+
+def test_a_preferred_clearance_gives_the_corner_a_wide_berth(maps: ExpertMaps) -> None:
+    position, yaw = np.array([1.2, 2.4, 1.0]), 0.0  # short of the wall's end at (2.0, 2.5)
+    field = maps.goal_fields.get(GOAL)
+    start = FlatState.at_rest(position, yaw)
+    clearance_m, progress = [], []
+    for preferred in (None, 0.3):
+        config = ExpertConfig(preferred_clearance_m=preferred)
+        policy = ExpertPolicy(maps, LIMITS, CONE, config, seed=1)
+        target = chosen_target(position, yaw, policy.propose(observe(position, yaw, GOAL)))
+        scores = policy.score(start, target[None], field)
+        clearance_m.append(float(scores.min_clearance_m[0]))
+        progress.append(float(scores.progress_cost[0]))
+    assert clearance_m[0] < 0.3 <= clearance_m[1]
+    assert progress[1] < 0.0  # still makes progress
+
+
+def test_a_preferred_clearance_must_exceed_the_minimum() -> None:
+    with pytest.raises(ValueError, match="preferred_clearance_m"):
+        ExpertConfig(min_clearance_m=0.2, preferred_clearance_m=0.15)

@@ -17,6 +17,8 @@ from perception.dataset import (
     flight_files,
     flight_path,
     load_samples,
+    plan_start_from_row,
+    plan_start_row,
     read_flight,
     write_flight,
 )
@@ -188,6 +190,20 @@ def test_a_flight_file_round_trips(tmp_path: Path) -> None:
     short = dict(samples, step=samples["step"][:3])
     with pytest.raises(ValueError, match="differ in length"):
         write_flight(path, short, {})
+    with pytest.raises(ValueError, match="lack quat_xyzw, plan_start"):  # all states or none
+        write_flight(path, dict(samples, position_m=np.zeros((6, 3))), {})
+
+
+def test_a_plan_start_round_trips_through_its_row() -> None:
+    start = FlatState(
+        [1.0, 2.0, 0.5], [0.3, -0.1, 0.0], [0.2, 0.0, -0.4], [1.0, 2.0, 3.0], 1.2, -0.3
+    )
+    row = plan_start_row(start)
+    assert row.shape == (14,)
+    again = plan_start_from_row(row)
+    for name in ("position_m", "velocity_mps", "acceleration_mps2", "jerk_mps3"):
+        assert np.array_equal(getattr(again, name), getattr(start, name))
+    assert (again.yaw_rad, again.yaw_rate_radps) == (1.2, -0.3)
 
 
 def test_validation_split_keeps_both_directions_of_an_episode_together(tmp_path: Path) -> None:
