@@ -59,6 +59,7 @@ STATE_DTYPES: dict[str, type[np.generic]] = {
     "plan_start": np.float64,
 }
 STATE_ARRAYS = tuple(STATE_DTYPES)
+RECORDED_DTYPES = SAMPLE_DTYPES | STATE_DTYPES  # what tools.datagen writes per sample
 FLOWN_BY_EXPERT, FLOWN_BY_NETWORK, EXTRA_VIEW = 0, 1, 2
 MANIFEST = "manifest.json"
 

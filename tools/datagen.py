@@ -48,8 +48,7 @@ from perception.dataset import (
     EXTRA_VIEW,
     FLOWN_BY_EXPERT,
     FLOWN_BY_NETWORK,
-    SAMPLE_DTYPES,
-    STATE_DTYPES,
+    RECORDED_DTYPES,
     count_samples,
     flight_path,
     load_samples,
@@ -132,7 +131,7 @@ class RecordingMixture:
         self._views = views_per_step
         self._rng = rng
         self._step = 0
-        self.samples: dict[str, list[Any]] = {name: [] for name in SAMPLE_DTYPES | STATE_DTYPES}
+        self.samples: dict[str, list[Any]] = {name: [] for name in RECORDED_DTYPES}
 
     def propose(self, observation: Observation) -> Waypoint:
         """The expert's or the network's waypoint; the expert's is recorded either way."""
@@ -218,9 +217,9 @@ def record_flight(profile: SimProfile, scene: Scene, flight: Flight, network: Po
             world.vehicle, world.camera, world.clock, mixture, profile.navigation, [world.check]
         )
         loop.fly_to(goal)
-    dtypes = SAMPLE_DTYPES | STATE_DTYPES
     samples = {
-        name: np.asarray(values, dtype=dtypes[name]) for name, values in mixture.samples.items()
+        name: np.asarray(values, dtype=RECORDED_DTYPES[name])
+        for name, values in mixture.samples.items()
     }
     meta = {
         "goal_m": np.asarray(goal, dtype=np.float64),

@@ -27,7 +27,7 @@ from flight.config import ConfigError
 from flight.frames import heading_to_world, quat_to_yaw, world_to_heading
 from flight.types import Observation, VehicleState
 from perception.dataset import (
-    SAMPLE_ARRAYS,
+    RECORDED_DTYPES,
     STATE_ARRAYS,
     flight_files,
     plan_start_from_row,
@@ -94,9 +94,8 @@ def _relabel(task: tuple[Path, Path]) -> None:
         scenes[name] = load_scene(_worker["tokens"].get(name, name))
     expert = make_sim_policy("expert", _worker["profile"], scenes[name], int(flight["seed"]))
     assert isinstance(expert, ExpertPolicy)
-    arrays = {*SAMPLE_ARRAYS, *STATE_ARRAYS}
-    samples = {key: value for key, value in flight.items() if key in arrays}
-    meta = {key: value for key, value in flight.items() if key not in arrays}
+    samples = {key: value for key, value in flight.items() if key in RECORDED_DTYPES}
+    meta = {key: value for key, value in flight.items() if key not in RECORDED_DTYPES}
     write_flight(target, {**samples, "expert_waypoint": relabelled(flight, expert)}, meta)
 
 

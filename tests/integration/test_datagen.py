@@ -14,7 +14,6 @@ from perception.dataset import (
     EXTRA_VIEW,
     FLOWN_BY_EXPERT,
     FLOWN_BY_NETWORK,
-    STATE_ARRAYS,
     flight_files,
     read_flight,
     read_manifest,
@@ -248,10 +247,9 @@ def test_flights_without_a_recorded_state_are_refused_by_name(
     old = tmp_path / "old"
     path = flight_files(out)[0]
     flight = read_flight(path)
-    recorded_state = (*STATE_ARRAYS, "goal_m")
     arrays = {k: v for k, v in flight.items() if isinstance(v, np.ndarray)}
     meta = {k: v for k, v in flight.items() if k not in arrays}
-    arrays = {k: v for k, v in arrays.items() if k not in recorded_state}
+    arrays = {k: v for k, v in arrays.items() if k not in relabel.RECORDED_STATE}
     old_path = old / path.relative_to(out)
     write_flight(old_path, arrays, meta)
     code = relabel.main(["--data", str(old), "--out", str(tmp_path / "new"), "--workers", "1"])
