@@ -11,6 +11,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+import weakref
 
 import numpy as np
 from scipy import ndimage
@@ -21,6 +22,11 @@ from planning.occupancy import FloatArray, OccupancyGrid, as_points
 FIELD_HEURISTIC_WEIGHT = 1.1
 """Weight on a :class:`ScalarField` heuristic (bounds the path's excess length, see
 :func:`astar`)."""
+
+
+_BLOCKED_BYTES: weakref.WeakKeyDictionary[OccupancyGrid, bytes] = weakref.WeakKeyDictionary()
+_FIELD_VOLUMES: weakref.WeakKeyDictionary[ScalarField, FloatArray] = weakref.WeakKeyDictionary()
+"""Per grid and per goal field, what every search on them reads (both are immutable)."""
 
 
 class NoPathError(ValueError):
@@ -70,7 +76,9 @@ def astar(
         raise NoPathError(f"no free path from start {start.tolist()} to goal {goal.tolist()}")
 
     padded_shape = tuple(size + 2 for size in grid.shape)
-    blocked = np.pad(grid.occupied, 1, constant_values=True).tobytes()
+    blocked = _BLOCKED_BYTES.get(grid)
+    if blocked is None:
+        blocked = _BLOCKED_BYTES[grid] = np.pad(grid.occupied, 1, constant_values=True).tobytes()
     estimate = _heuristic_volume(grid, goal_index, heuristic).ravel().data  # fast float reads
     start_node = int(np.ravel_multi_index(tuple(i + 1 for i in start_index), padded_shape))
     goal_node = int(np.ravel_multi_index(tuple(i + 1 for i in goal_index), padded_shape))
@@ -167,7 +175,10 @@ def _connected(
 def _heuristic_volume(
     grid: OccupancyGrid, goal_index: tuple[int, int, int], heuristic: ScalarField | None
 ) -> FloatArray:
-    """Remaining-distance estimates (m) at the voxel centres, padded by one voxel all round."""
+    """Remaining-distance estimates (m) at the voxel centres, padded by one voxel all round.
+
+    A field with the grid's voxels is weighted and padded once and kept with the field.
+    """
     if heuristic is None:
         a, b, c = (
             np.abs(np.arange(size) - goal).astype(float)
@@ -182,11 +193,21 @@ def _heuristic_volume(
             large + (math.sqrt(2.0) - 1.0) * middle + (math.sqrt(3.0) - math.sqrt(2.0)) * small
         ) * grid.resolution_m
     elif heuristic.matches(grid):
-        volume = FIELD_HEURISTIC_WEIGHT * heuristic.values
+        cached = _FIELD_VOLUMES.get(heuristic)
+        if cached is None:
+            cached = _padded(FIELD_HEURISTIC_WEIGHT * heuristic.values)
+            cached.setflags(write=False)
+            _FIELD_VOLUMES[heuristic] = cached
+        return cached
     else:
         all_indices = np.indices(grid.shape).reshape(3, -1).T
         centres_m = grid.index_to_world(all_indices)
         volume = FIELD_HEURISTIC_WEIGHT * heuristic.sample(centres_m).reshape(grid.shape)
+    return _padded(volume)
+
+
+def _padded(volume: FloatArray) -> FloatArray:
+    """``volume`` padded by one voxel all round with its edge values (contiguous floats)."""
     return np.ascontiguousarray(np.pad(volume, 1, mode="edge"), dtype=float)
 
 

@@ -3,10 +3,13 @@
 The scene is loaded into a bare PyBullet client and voxelised from its collision
 geometry (so assets and user meshes count); the grid is cached under
 ``$CF_NAV_CACHE/maps`` (default ``~/.cache/cf-nav/maps``) keyed by the scene's content.
+The maps derived from it (the inflated planning grid, the obstacle distance) are kept in
+memory per scene and clearance, so the flights of one process share them.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 
 import numpy as np
@@ -14,7 +17,7 @@ import pybullet as p
 
 from flight.cache import cache_root
 from planning.expert import ExpertMaps
-from planning.fields import GoalFieldCache, signed_distance
+from planning.fields import GoalFieldCache, ScalarField, signed_distance
 from planning.occupancy import OccupancyGrid
 from sim.mapping import occupancy_from_world
 from sim.profile import SimProfile
@@ -24,6 +27,7 @@ from sim.vehicle_params import load_vehicle
 MAP_RESOLUTION_M = 0.05
 MAP_FORMAT = 2  # bump when the voxelisation changes, to invalidate caches
 CACHE_DIR = cache_root() / "maps"
+SCENE_MAPS_KEPT = 32  # scenes whose derived maps one process keeps (about 25 MB each)
 
 
 def obstacle_grid(scene: Scene, resolution_m: float = MAP_RESOLUTION_M) -> OccupancyGrid:
@@ -49,17 +53,26 @@ def expert_maps(
     """The expert's maps of ``scene`` and the raw obstacle grid they come from.
 
     The planning grid (A* and Fast Marching) is inflated by the vehicle's radius plus
-    ``margin_m``, so the paths the expert follows keep that clearance.
+    ``margin_m``, so the paths the expert follows keep that clearance. Each call gets its
+    own cache of goal fields; the grids and the obstacle distance are shared (immutable).
     """
-    raw = obstacle_grid(scene)
-    planning = raw.inflated(vehicle_radius_m + margin_m)
+    raw, planning, obstacle_distance = _scene_maps(scene, vehicle_radius_m + margin_m)
     maps = ExpertMaps(
         planning_grid=planning,
-        obstacle_distance=signed_distance(raw),
+        obstacle_distance=obstacle_distance,
         goal_fields=GoalFieldCache(planning),
         vehicle_radius_m=vehicle_radius_m,
     )
     return maps, raw
+
+
+@functools.lru_cache(maxsize=SCENE_MAPS_KEPT)
+def _scene_maps(
+    scene: Scene, inflation_m: float
+) -> tuple[OccupancyGrid, OccupancyGrid, ScalarField]:
+    """The raw grid, the grid inflated by ``inflation_m`` and the raw obstacle distance."""
+    raw = obstacle_grid(scene)
+    return raw, raw.inflated(inflation_m), signed_distance(raw)
 
 
 def profile_maps(profile: SimProfile, scene: Scene) -> tuple[ExpertMaps, OccupancyGrid]:

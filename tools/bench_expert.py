@@ -1,4 +1,9 @@
-"""Benchmark of the expert: its goal fields and its per-decision cost in the novel scene."""
+"""Benchmark of the expert: its goal fields and its per-decision cost in the novel scene.
+
+Also what one process saves by keeping a scene's maps and a goal field's A* heuristic:
+the expert's set-up in each training scene the first time and again, and the A* search
+on a goal field the first time and again (same start and goal).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,7 @@ import statistics
 import time
 
 from flight.types import Observation, Waypoint
+from planning.astar import astar
 from planning.expert import ExpertPolicy
 from planning.fields import geodesic_distance
 from sim.episode import run_episode
@@ -37,8 +43,16 @@ class _TimedExpert:
 
 
 def run() -> dict[str, float]:
-    """``fmm_field_s``, ``expert_decision_ms`` (median) and ``candidates`` (median)."""
+    """``fmm_field_s``, ``expert_decision_ms`` and ``candidates`` (medians), the set-up and
+    A* figures first and again, and their ratios."""
     profile = load_sim_profile()
+    setup_first_s, setup_again_s = [], []
+    for train_name in scene_names("train"):
+        train_scene = load_scene(train_name)
+        for times in (setup_first_s, setup_again_s):
+            start_s = time.perf_counter()
+            make_sim_policy("expert", profile, train_scene)
+            times.append(time.perf_counter() - start_s)
     (name,) = scene_names("novel")
     scene = load_scene(name)
     episodes = draw_episodes(profile, [name], EPISODES, seed=0)
@@ -46,11 +60,15 @@ def run() -> dict[str, float]:
     if not isinstance(expert, ExpertPolicy):
         raise TypeError("the expert policy is not an ExpertPolicy")
     grid = expert.maps.planning_grid
-    field_s = []
+    field_s, astar_first_ms, astar_again_ms = [], [], []
     for episode in episodes:
         start_s = time.perf_counter()
-        geodesic_distance(grid, episode.goal_m)
+        field = geodesic_distance(grid, episode.goal_m)
         field_s.append(time.perf_counter() - start_s)
+        for times in (astar_first_ms, astar_again_ms):
+            start_ns = time.perf_counter_ns()
+            astar(grid, episode.start_m, episode.goal_m, field)
+            times.append((time.perf_counter_ns() - start_ns) / 1e6)
     timed = _TimedExpert(expert)
     for episode in episodes:
         run_episode(profile, scene, episode.start_m, episode.goal_m, timed, episode.start_yaw_rad)
@@ -59,4 +77,10 @@ def run() -> dict[str, float]:
         "expert_decision_ms": statistics.median(timed.decision_ms),
         "candidates": float(statistics.median(timed.candidates)),
         "decisions": float(len(timed.decision_ms)),
+        "expert_setup_first_s": statistics.median(setup_first_s),
+        "expert_setup_again_s": statistics.median(setup_again_s),
+        "expert_setup_speedup": statistics.median(setup_first_s) / statistics.median(setup_again_s),
+        "astar_first_ms": statistics.median(astar_first_ms),
+        "astar_again_ms": statistics.median(astar_again_ms),
+        "astar_speedup": statistics.median(astar_first_ms) / statistics.median(astar_again_ms),
     }

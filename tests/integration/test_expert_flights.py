@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,22 @@ def drawn() -> list[Episode]:
     scene = load_scene(SCENE)
     maps, raw = profile_maps(load_sim_profile(), scene)
     return sample_episodes(scene, maps, raw, 8, seed=3)
+
+
+def test_flights_in_one_scene_share_its_maps_but_not_their_goal_fields() -> None:
+    scene = load_scene(SCENE)
+    profile = load_sim_profile()
+    first, raw = profile_maps(profile, scene)
+    again, raw_again = profile_maps(profile, scene)
+    assert first.planning_grid is again.planning_grid and raw is raw_again
+    assert first.obstacle_distance is again.obstacle_distance
+    assert first.goal_fields is not again.goal_fields
+    first.goal_fields.get(first.planning_grid.free_points()[0])
+    assert len(first.goal_fields) == 1 and len(again.goal_fields) == 0
+    wider = replace(profile, expert=replace(profile.expert, min_clearance_m=0.3))
+    inflated, _ = profile_maps(wider, scene)
+    assert inflated.planning_grid.occupied.sum() > first.planning_grid.occupied.sum()
+    assert not first.planning_grid.occupied.flags.writeable
 
 
 def test_the_same_seed_draws_the_same_episodes(drawn: list[Episode]) -> None:

@@ -74,6 +74,24 @@ def test_field_on_other_voxels_is_sampled() -> None:
     _check_path(grid, path, START_M, GOAL_M)
 
 
+def test_a_reused_field_gives_each_search_the_path_of_a_fresh_field() -> None:
+    """A field and a grid are prepared once per search pair; later searches reuse that."""
+    grid = _doorway_grid()
+    closed = grid.occupied.copy()
+    closed[38:42, 40:48, :] = True
+    closed[38:42, 10:18, :] = False  # the door moves to y in [0.5, 0.9]
+    other = OccupancyGrid(ORIGIN_M, RES_M, closed)
+    field = geodesic_distance(grid, GOAL_M)
+    for start in (START_M, np.array([0.525, 2.525, 0.125])):
+        fresh = geodesic_distance(grid, GOAL_M)
+        assert np.array_equal(astar(grid, start, GOAL_M, field), astar(grid, start, GOAL_M, fresh))
+    # The same field on a grid with the same voxels but another wall: that grid's obstacles.
+    path = astar(other, START_M, GOAL_M, field)
+    _check_path(other, path, START_M, GOAL_M)
+    in_wall = (path[:, 0] > 1.9) & (path[:, 0] < 2.1)
+    assert np.all((path[in_wall, 1] > 0.5) & (path[in_wall, 1] < 0.9))
+
+
 def test_straight_path_in_free_space() -> None:
     grid = OccupancyGrid(ORIGIN_M, RES_M, np.zeros((20, 20, 20), dtype=bool))
     start, goal = np.array([0.025, 0.025, 0.025]), np.array([0.525, 0.525, 0.525])
