@@ -46,7 +46,8 @@ def run() -> dict[str, float]:
     """``fmm_field_s``, ``expert_decision_ms`` and ``candidates`` (medians), the set-up and
     A* figures first and again, and their ratios."""
     profile = load_sim_profile()
-    setup_first_s, setup_again_s = [], []
+    setup_first_s: list[float] = []
+    setup_again_s: list[float] = []
     for train_name in scene_names("train"):
         train_scene = load_scene(train_name)
         for times in (setup_first_s, setup_again_s):
@@ -60,7 +61,9 @@ def run() -> dict[str, float]:
     if not isinstance(expert, ExpertPolicy):
         raise TypeError("the expert policy is not an ExpertPolicy")
     grid = expert.maps.planning_grid
-    field_s, astar_first_ms, astar_again_ms = [], [], []
+    field_s: list[float] = []
+    astar_first_ms: list[float] = []
+    astar_again_ms: list[float] = []
     for episode in episodes:
         start_s = time.perf_counter()
         field = geodesic_distance(grid, episode.goal_m)
