@@ -27,7 +27,7 @@ from sim.vehicle_params import load_vehicle
 MAP_RESOLUTION_M = 0.05
 MAP_FORMAT = 2  # bump when the voxelisation changes, to invalidate caches
 CACHE_DIR = cache_root() / "maps"
-SCENE_MAPS_KEPT = 32  # scenes whose derived maps one process keeps (about 25 MB each)
+SCENE_MAPS_KEPT = 32  # scenes whose derived maps one process keeps (16-21 MB each here)
 
 
 def obstacle_grid(scene: Scene, resolution_m: float = MAP_RESOLUTION_M) -> OccupancyGrid:

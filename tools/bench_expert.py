@@ -75,15 +75,17 @@ def run() -> dict[str, float]:
     timed = _TimedExpert(expert)
     for episode in episodes:
         run_episode(profile, scene, episode.start_m, episode.goal_m, timed, episode.start_yaw_rad)
+    setup_first, setup_again = statistics.median(setup_first_s), statistics.median(setup_again_s)
+    astar_first, astar_again = statistics.median(astar_first_ms), statistics.median(astar_again_ms)
     return {
         "fmm_field_s": statistics.median(field_s),
         "expert_decision_ms": statistics.median(timed.decision_ms),
         "candidates": float(statistics.median(timed.candidates)),
         "decisions": float(len(timed.decision_ms)),
-        "expert_setup_first_s": statistics.median(setup_first_s),
-        "expert_setup_again_s": statistics.median(setup_again_s),
-        "expert_setup_speedup": statistics.median(setup_first_s) / statistics.median(setup_again_s),
-        "astar_first_ms": statistics.median(astar_first_ms),
-        "astar_again_ms": statistics.median(astar_again_ms),
-        "astar_speedup": statistics.median(astar_first_ms) / statistics.median(astar_again_ms),
+        "expert_setup_first_s": setup_first,
+        "expert_setup_again_s": setup_again,
+        "expert_setup_speedup": setup_first / setup_again,
+        "astar_first_ms": astar_first,
+        "astar_again_ms": astar_again,
+        "astar_speedup": astar_first / astar_again,
     }
