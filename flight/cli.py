@@ -30,20 +30,19 @@ def at_least(minimum: int) -> Callable[[str], int]:
     return parse
 
 
-def fraction(text: str) -> float:
-    """An argument type: a number in [0, 1]."""
-    value = float(text)
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must lie in [0, 1], got {value}")
-    return value
+def fraction(*, closed: bool = True) -> Callable[[str], float]:
+    """An argument type: a number in [0, 1], or strictly between 0 and 1 unless ``closed``."""
+    interval = "[0, 1]" if closed else "(0, 1)"
 
+    def parse(text: str) -> float:
+        value = float(text)
+        inside = 0.0 <= value <= 1.0 if closed else 0.0 < value < 1.0
+        if not inside:
+            raise argparse.ArgumentTypeError(f"must lie in {interval}, got {value}")
+        return value
 
-def open_fraction(text: str) -> float:
-    """An argument type: a number strictly between 0 and 1."""
-    value = float(text)
-    if not 0.0 < value < 1.0:
-        raise argparse.ArgumentTypeError(f"must lie in (0, 1), got {value}")
-    return value
+    parse.__name__ = "float"
+    return parse
 
 
 def write_json(path: Path, report: Any) -> None:

@@ -331,7 +331,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=at_least(1), default=8)
     parser.add_argument(
         "--repaint",
-        type=fraction,
+        type=fraction(),
         default=0.75,
         help="fraction of views shown in random looks (sim.appearance)",
     )

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 import torch
 
-from flight.cli import ArgumentParser, at_least, open_fraction, write_json
+from flight.cli import ArgumentParser, at_least, fraction, write_json
 from perception.dataset import Samples, flight_files, load_samples, read_manifest
 from perception.encoders import DEFAULT_ENCODER, ENCODER_KINDS, Encoder, load_encoder, to_input
 from perception.files import file_sha256
@@ -336,7 +336,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=at_least(1), default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
-        "--val-fraction", type=open_fraction, default=0.1, help="episodes held out to validate"
+        "--val-fraction",
+        type=fraction(closed=False),
+        default=0.1,
+        help="episodes held out to validate",
     )
     parser.add_argument(
         "--colour-copies",

@@ -453,7 +453,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--network-alpha",
-        type=fraction,
+        type=fraction(),
         default=0.0,
         help="with --network: fly the expert's waypoint at this fraction of the steps",
     )
@@ -469,7 +469,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--repaint",
-        type=fraction,
+        type=fraction(),
         default=0.75,
         help="fraction of flights flown in a random look of their scene (sim.appearance)",
     )
