@@ -15,7 +15,7 @@ from flight.camera_config import CameraConfig
 from flight.types import Pose
 from sim.camera import SimCamera
 from sim.scene import SCENE_SETS, SCENES_DIR, Scene, build_scene, load_scene
-from sim.scene_gen import _enfilade_layout, generate_scene, generated_yaml, named_scene_params
+from sim.scene_gen import STYLES, generate_scene, generated_yaml, named_scene_params
 from sim.textures import TEXTURE_KINDS, parse_procedural
 
 NAMED = [name for names in SCENE_SETS.values() for name in names]
@@ -239,7 +239,7 @@ def test_make_scenes_writes_enfilade_scenes_whose_inner_rooms_open_into_a_neighb
 
 @pytest.mark.parametrize("seed", range(40))
 def test_an_enfilade_layout_has_inner_rooms_reached_through_outer_ones(seed: int) -> None:
-    layout = _enfilade_layout(np.random.default_rng(seed))
+    layout = STYLES["enfilade"].layout(np.random.default_rng(seed))
     rooms = {cell.name for cell in layout.cells if cell.kind == "room"}
     outer = {a for pair in layout.doors for a in pair if a in rooms and set(pair) - rooms}
     assert outer and outer != rooms  # some rooms have no corridor door, some do
