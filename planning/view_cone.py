@@ -10,6 +10,7 @@ within half the vertical FOV (a rectangle in the image), and range ``|p|`` withi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -31,7 +32,8 @@ class ViewCone:
     Attributes:
         horizontal_fov_deg: full horizontal field of view, in (0, 180).
         vertical_fov_deg: full vertical field of view, in (0, 180).
-        min_range_m: nearest range of a waypoint, positive.
+        min_range_m: nearest range of an expert's candidate, positive (a policy's nearer
+            waypoint is flown as proposed, see :func:`clip_waypoint`).
         max_range_m: farthest range of a waypoint, above ``min_range_m``.
         camera_pitch_deg: camera axis elevation above the heading frame's x axis (positive
             = pitched up), in (-90, 90).
@@ -108,9 +110,12 @@ def in_view(points_heading: np.ndarray, cone: ViewCone) -> np.ndarray:
 def clip_waypoint(waypoint: Waypoint, cone: ViewCone) -> ClippedWaypoint:
     """Clip a heading-frame waypoint into the view cone.
 
-    Inside the cone the waypoint is unchanged. Outside but with a horizontal bearing
-    ``atan2(y, x)`` within ``turn_threshold_deg``, its camera azimuth and elevation are
-    clamped to the half-FOVs and its range to [min_range_m, max_range_m]; its yaw is kept.
+    Inside the cone the waypoint is unchanged, and so is one nearer than ``min_range_m``
+    in the cone's directions: a short step is flown as proposed, never pushed out (a
+    policy that all but stops before an obstacle is not driven on into it). Otherwise,
+    with a horizontal bearing ``atan2(y, x)`` within ``turn_threshold_deg``, its camera
+    azimuth and elevation are clamped to the half-FOVs and its range to at most
+    ``max_range_m``; its yaw is kept.
     Beyond the threshold it becomes a turn in place: zero offset, yaw = the bearing (rad),
     so the camera looks towards it next. A waypoint with (nearly) zero offset is a turn in
     place by its own yaw: the policy asks to stay where it is.
@@ -119,7 +124,7 @@ def clip_waypoint(waypoint: Waypoint, cone: ViewCone) -> ClippedWaypoint:
     if float(np.linalg.norm(position)) < STAY_RADIUS_M:
         stay = Waypoint(np.zeros(3), waypoint.yaw_rad)
         return ClippedWaypoint(stay, clipped=bool(np.any(position)), turn_in_place=True)
-    if in_view(position[None], cone)[0]:
+    if in_view(position[None], dataclasses.replace(cone, min_range_m=STAY_RADIUS_M))[0]:
         return ClippedWaypoint(waypoint, clipped=False, turn_in_place=False)
     bearing_rad = math.atan2(position[1], position[0])
     if abs(bearing_rad) > math.radians(cone.turn_threshold_deg):
@@ -133,7 +138,7 @@ def clip_waypoint(waypoint: Waypoint, cone: ViewCone) -> ClippedWaypoint:
     elevation = min(max(math.atan2(z_cam, depth), -half_v), half_v)
     direction_cam = np.array([1.0, math.tan(azimuth), math.tan(elevation)])
     direction = axes @ direction_cam / np.linalg.norm(direction_cam)
-    range_m = min(max(float(np.linalg.norm(position)), cone.min_range_m), cone.max_range_m)
+    range_m = min(float(np.linalg.norm(position)), cone.max_range_m)
     return ClippedWaypoint(
         Waypoint(direction * range_m, waypoint.yaw_rad), clipped=True, turn_in_place=False
     )

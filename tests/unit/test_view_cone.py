@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -67,11 +68,18 @@ def test_behind_turns_in_place_towards_the_waypoint() -> None:
     assert right.turn_in_place and right.waypoint.yaw_rad < 0.0
 
 
+def test_a_near_step_is_flown_as_proposed_not_pushed_out_to_the_minimum_range() -> None:
+    near = clip_waypoint(Waypoint([0.05, 0.01, 0.01], 0.2), CONE)
+    assert not near.clipped and not near.turn_in_place
+    np.testing.assert_array_equal(near.waypoint.position_m, [0.05, 0.01, 0.01])
+    steep = clip_waypoint(Waypoint([0.05, 0.0, -0.1], 0.0), CONE)  # below the cone
+    assert steep.clipped and not steep.turn_in_place
+    assert np.linalg.norm(steep.waypoint.position_m) == pytest.approx(math.hypot(0.05, 0.1))
+    assert in_view(steep.waypoint.position_m[None], dataclasses.replace(CONE, min_range_m=0.01))[0]
+    assert not in_view(np.array([[0.05, 0.01, 0.01]]), CONE)[0]  # expert candidates: 0.3 m on
+
+
 def test_range_is_clamped() -> None:
-    near = clip_waypoint(Waypoint([0.1, 0.0, 0.0], 0.0), CONE)
-    assert near.clipped and not near.turn_in_place
-    assert np.linalg.norm(near.waypoint.position_m) == pytest.approx(0.3)
-    np.testing.assert_allclose(near.waypoint.position_m / 0.3, [1.0, 0.0, 0.0], atol=1e-12)
     far = clip_waypoint(Waypoint([8.0, 1.0, 1.0], 0.0), CONE)
     assert np.linalg.norm(far.waypoint.position_m) == pytest.approx(3.0)
     np.testing.assert_allclose(
