@@ -46,7 +46,7 @@ expert:                  # the privileged expert (planning/expert.py); REFERENCE
   heading_weight: 0.2    # l3
   cutoff_m: 0.4          # d_cutoff
   min_clearance_m: 0.15
-  preferred_clearance_m: null  # 0.3 keeps a wider berth where it costs little progress
+  preferred_clearance_m: 0.3   # a wider berth where it costs little progress (null: off)
   lookahead_m: [0.5, 0.9, 1.3]
   samples_per_anchor: 48
   sample_spread_m: 0.25

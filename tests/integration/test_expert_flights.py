@@ -53,7 +53,8 @@ def test_flights_in_one_scene_share_its_maps_but_not_their_goal_fields() -> None
     assert first.goal_fields is not again.goal_fields
     first.goal_fields.get(first.planning_grid.free_points()[0])
     assert len(first.goal_fields) == 1 and len(again.goal_fields) == 0
-    wider = replace(profile, expert=replace(profile.expert, min_clearance_m=0.3))
+    wider_expert = replace(profile.expert, min_clearance_m=0.3, preferred_clearance_m=None)
+    wider = replace(profile, expert=wider_expert)
     inflated, _ = profile_maps(wider, scene)
     assert inflated.planning_grid.occupied.sum() > first.planning_grid.occupied.sum()
     assert not first.planning_grid.occupied.flags.writeable
