@@ -10,7 +10,6 @@ within half the vertical FOV (a rectangle in the image), and range ``|p|`` withi
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -89,8 +88,11 @@ def _camera_axes(cone: ViewCone) -> np.ndarray:
     return pitch_matrix(cone.camera_pitch_deg)
 
 
-def in_view(points_heading: np.ndarray, cone: ViewCone) -> np.ndarray:
-    """Whether heading-frame points (N, 3) (m) lie in the view cone; bool (N,)."""
+def in_view(
+    points_heading: np.ndarray, cone: ViewCone, min_range_m: float | None = None
+) -> np.ndarray:
+    """Whether heading-frame points (N, 3) (m) lie in the view cone, no nearer than
+    ``min_range_m`` (default: the cone's); bool (N,)."""
     points = np.asarray(points_heading, dtype=float)
     camera = points @ _camera_axes(cone)
     depth = camera[..., 0]
@@ -102,7 +104,7 @@ def in_view(points_heading: np.ndarray, cone: ViewCone) -> np.ndarray:
         (depth > 0.0)
         & (np.abs(camera[..., 1]) <= tan_h * depth)
         & (np.abs(camera[..., 2]) <= tan_v * depth)
-        & (range_m >= cone.min_range_m / slack)
+        & (range_m >= (cone.min_range_m if min_range_m is None else min_range_m) / slack)
         & (range_m <= cone.max_range_m * slack)
     )
 
@@ -124,7 +126,7 @@ def clip_waypoint(waypoint: Waypoint, cone: ViewCone) -> ClippedWaypoint:
     if float(np.linalg.norm(position)) < STAY_RADIUS_M:
         stay = Waypoint(np.zeros(3), waypoint.yaw_rad)
         return ClippedWaypoint(stay, clipped=bool(np.any(position)), turn_in_place=True)
-    if in_view(position[None], dataclasses.replace(cone, min_range_m=STAY_RADIUS_M))[0]:
+    if in_view(position[None], cone, min_range_m=0.0)[0]:
         return ClippedWaypoint(waypoint, clipped=False, turn_in_place=False)
     bearing_rad = math.atan2(position[1], position[0])
     if abs(bearing_rad) > math.radians(cone.turn_threshold_deg):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -75,7 +74,7 @@ def test_a_near_step_is_flown_as_proposed_not_pushed_out_to_the_minimum_range() 
     steep = clip_waypoint(Waypoint([0.05, 0.0, -0.1], 0.0), CONE)  # below the cone
     assert steep.clipped and not steep.turn_in_place
     assert np.linalg.norm(steep.waypoint.position_m) == pytest.approx(math.hypot(0.05, 0.1))
-    assert in_view(steep.waypoint.position_m[None], dataclasses.replace(CONE, min_range_m=0.01))[0]
+    assert in_view(steep.waypoint.position_m[None], CONE, min_range_m=0.0)[0]
     assert not in_view(np.array([[0.05, 0.01, 0.01]]), CONE)[0]  # expert candidates: 0.3 m on
 
 
