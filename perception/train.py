@@ -114,7 +114,11 @@ def encoder_id(checkpoint: Path) -> str:
 
 
 def validation_mask(samples: Samples, fraction: float, seed: int) -> np.ndarray:
-    """(N,) True for samples whose episode falls in the validation split (never all)."""
+    """(N,) True for samples whose episode falls in the validation split (never all).
+
+    An episode is its scene folder and file name without the ``-f``/``-r`` view suffix,
+    so one episode name in several rounds or data folders falls in one split.
+    """
     keys = [f"{path.parent.name}/{path.stem[:-2]}" for path in samples.files]  # drop -f / -r
     unique = sorted(set(keys))
     rng = np.random.default_rng(seed)
@@ -243,8 +247,10 @@ def train_model(
     )
     state = np.concatenate([mirrored_state if flip else plain_state for flip, _ in views])
     targets = np.concatenate([mirror_waypoints(targets) if flip else targets for flip, _ in views])
-    validation = np.concatenate([validation] * len(views))
-    decoder, history = train_decoder(features, state, targets, validation, epochs, seed, config)
+    view_validation = np.concatenate([validation] * len(views))
+    decoder, history = train_decoder(
+        features, state, targets, view_validation, epochs, seed, config
+    )
     manifests = [read_manifest(folder) for folder in folders]
     metadata: dict[str, Any] = {
         "data": {

@@ -258,6 +258,9 @@ def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Pat
     for cache in caches:
         assert len(list((data / "features" / cache).rglob("*.npy"))) == 12
     assert model.metadata["data"]["samples"] == 48 and model.metadata["colour_copies"] == 2
+    # One of the 6 episodes (its two flights of 4 samples) is held out, counted once
+    # however many views of each sample the decoder sees.
+    assert model.metadata["data"]["validation_samples"] == 8
     look1 = np.load(next((data / "features" / f"{base}-look1").rglob("*.npy")))
     plain = np.load(next((data / "features" / base).rglob("*.npy")))
     assert look1.shape == plain.shape and not np.allclose(look1, plain)
