@@ -5,9 +5,11 @@ profile ``--config`` (its ``expert:`` settings: weights, cutoff, clearance, look
 planned from the state the sample was recorded at (``perception.dataset``: the pose
 and the plan start). The flights are written to ``--out`` with the same layout, images
 and inputs, and only ``expert_waypoint`` changed; ``perception.train`` trains on that
-folder as on any other. Each flight's expert draws its candidates from the flight's
-own seed, so relabelling with the profile the data was made with gives back the labels
-it holds.
+folder as on any other. The encoder features cached in ``--data`` (every view: plain,
+mirrored, recoloured) belong to the same images, so they are hard-linked into ``--out``
+(copied where links are not possible) rather than computed again. Each flight's expert
+draws its candidates from the flight's own seed, so relabelling with the profile the
+data was made with gives back the labels it holds.
 
 Resumable: a flight is done if and only if its file exists in ``--out``.
 """
@@ -16,6 +18,8 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import os
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -131,7 +135,21 @@ def relabel(data: Path, out: Path, config: Path, workers: int) -> int:
         for _ in pool.imap_unordered(_relabel, todo):
             bar.advance()
     bar.close()
+    share_features(data, out)
     return len(todo)
+
+
+def share_features(data: Path, out: Path) -> None:
+    """Hard-link (or copy) the feature cache of ``data`` into ``out``, file by file."""
+    for source in sorted((data / "features").rglob("*.npy")):
+        target = out / source.relative_to(data)
+        if target.exists():
+            continue
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.link(source, target)
+        except OSError:
+            shutil.copyfile(source, target)
 
 
 def main(argv: list[str] | None = None) -> int:

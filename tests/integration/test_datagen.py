@@ -207,6 +207,10 @@ def test_relabelling_with_the_recording_expert_gives_back_every_label(
                 np.testing.assert_allclose(again[key], value, atol=1e-5)
             else:
                 assert np.array_equal(again[key], value), key
+    cached = sorted((out / "features").rglob("*.npy"))
+    assert cached  # the rounds' trainings cached features
+    for path in cached:
+        assert (copy / path.relative_to(out)).samefile(path)  # the same images' features
     stamps = {path: path.stat().st_mtime_ns for path in flight_files(copy)}
     assert relabel.relabel(out, copy, DEFAULT_PROFILE, workers=1) == 0  # resumed: all done
     assert {path: path.stat().st_mtime_ns for path in flight_files(copy)} == stamps
