@@ -148,8 +148,10 @@ def share_features(data: Path, out: Path) -> None:
         target.parent.mkdir(parents=True, exist_ok=True)
         try:
             os.link(source, target)
-        except OSError:
-            shutil.copyfile(source, target)
+        except OSError:  # a copy is written whole or not at all, as the cache's files are
+            tmp = target.with_name(target.stem + ".tmp.npy")
+            shutil.copyfile(source, tmp)
+            tmp.replace(target)
 
 
 def main(argv: list[str] | None = None) -> int:
