@@ -51,3 +51,4 @@ expert:                  # the privileged expert (planning/expert.py); REFERENCE
   samples_per_anchor: 48
   sample_spread_m: 0.25
   trajectory_samples: 16
+  max_path_slope_deg: null     # 44: follow paths no steeper than the view cone (planning/slope_paths.py)

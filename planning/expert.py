@@ -18,6 +18,9 @@ infeasible; the lowest-cost feasible candidate wins. With ``preferred_clearance_
 winner is drawn first from the roomy candidates, those that keep that clearance and
 still make at least half the best feasible progress; only when there is none does the
 tighter margin apply (a wide berth through doors, the narrow one under tables).
+With ``max_path_slope_deg`` the path and the distance to the goal are those of
+:mod:`planning.slope_paths`, which never climb or dive more steeply than the view cone
+lets a waypoint lie (instead of A* and Fast Marching, which may lead straight down).
 Staying put (braking to the current position) is always a candidate; if nothing is
 feasible the clearest candidate wins.
 """
@@ -25,6 +28,7 @@ feasible the clearest candidate wins.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -35,6 +39,7 @@ from planning.fields import GoalFieldCache, ScalarField, optimal_heading_rad
 from planning.minsnap import EndCondition, MotionLimits, plan_segments, segment_durations_s
 from planning.occupancy import OccupancyGrid
 from planning.polynomial import derivative_basis
+from planning.slope_paths import SlopeLimitedPaths, slope_limited_paths
 from planning.view_cone import ViewCone, in_view
 
 NEAR_GOAL_M = 0.3  # within this geodesic distance the optimal heading is the goal bearing
@@ -56,6 +61,8 @@ class ExpertConfig:
         samples_per_anchor: random candidates drawn around each anchor.
         sample_spread_m: standard deviation of those draws per axis.
         trajectory_samples: points per candidate trajectory at which costs are taken.
+        max_path_slope_deg: steepest climb or descent of the path the expert follows and
+            measures progress along (None: A* and the isotropic geodesic field).
     """
 
     obstacle_weight: float = 1.0
@@ -68,6 +75,7 @@ class ExpertConfig:
     samples_per_anchor: int = 48
     sample_spread_m: float = 0.25
     trajectory_samples: int = 16
+    max_path_slope_deg: float | None = None
 
     def __post_init__(self) -> None:
         if not self.lookahead_m or min(self.lookahead_m) <= 0:
@@ -79,6 +87,9 @@ class ExpertConfig:
         preferred = self.preferred_clearance_m
         if preferred is not None and preferred <= self.min_clearance_m:
             raise ValueError("preferred_clearance_m must be above min_clearance_m")
+        slope = self.max_path_slope_deg
+        if slope is not None and not 0.0 < slope < 90.0:
+            raise ValueError(f"max_path_slope_deg must lie in (0, 90), got {slope}")
 
 
 @dataclass(frozen=True)
@@ -94,7 +105,7 @@ class ExpertMaps:
 
     planning_grid: OccupancyGrid
     obstacle_distance: ScalarField
-    goal_fields: GoalFieldCache
+    goal_fields: GoalFieldCache[ScalarField]
     vehicle_radius_m: float
 
 
@@ -134,6 +145,10 @@ class ExpertPolicy:
         self._rng = np.random.default_rng(seed)
         self._unit_times = np.linspace(0.0, 1.0, config.trajectory_samples)
         self.last_scores: CandidateScores | None = None
+        self._slope_paths: GoalFieldCache[SlopeLimitedPaths] | None = None
+        if config.max_path_slope_deg is not None:
+            compute = partial(slope_limited_paths, max_slope_deg=config.max_path_slope_deg)
+            self._slope_paths = GoalFieldCache(maps.planning_grid, compute=compute)
 
     @property
     def maps(self) -> ExpertMaps:
@@ -146,8 +161,8 @@ class ExpertPolicy:
         position = state.position_m
         yaw_rad = quat_to_yaw(state.quat_xyzw)
         goal = observation.goal_world_m
-        field = self._maps.goal_fields.get(goal)
-        anchors = self._anchors(position, goal, field)
+        field, path = self._route(position, goal)
+        anchors = self._anchors(path, goal)
         candidates = self._candidates(anchors)
         offsets = world_to_heading(candidates - position, yaw_rad)
         visible = in_view(offsets, self._cone) & ~self._maps.planning_grid.is_occupied(candidates)
@@ -222,12 +237,23 @@ class ExpertPolicy:
             total=total,
         )
 
-    def _anchors(self, position: np.ndarray, goal: np.ndarray, field: ScalarField) -> np.ndarray:
-        """Points of the A* path at the configured arc lengths ahead (the goal if nearer)."""
+    def _route(
+        self, position: np.ndarray, goal: np.ndarray
+    ) -> tuple[ScalarField, np.ndarray | None]:
+        """The distance field to the goal and the path to it from here (None: no path)."""
+        if self._slope_paths is not None:
+            paths = self._slope_paths.get(goal)
+            return paths.field, np.vstack([paths.path_from(position), goal])
         grid = self._maps.planning_grid
+        field = self._maps.goal_fields.get(goal)
         try:
-            path = astar(grid, _free_near(grid, position), goal, heuristic=field)
+            return field, astar(grid, _free_near(grid, position), goal, heuristic=field)
         except NoPathError:
+            return field, None
+
+    def _anchors(self, path: np.ndarray | None, goal: np.ndarray) -> np.ndarray:
+        """Points of the path at the configured arc lengths ahead (the goal if nearer)."""
+        if path is None:
             return np.asarray(goal, dtype=float)[None]
         steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
         arc = np.concatenate([[0.0], np.cumsum(steps)])

@@ -13,8 +13,10 @@ interpolation. The expert policy scores trajectories with two of them:
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Generic, TypeVar
 
 import numpy as np
 import skfmm
@@ -43,6 +45,7 @@ SOURCE_RADIUS_VOXELS = 1.5
 """Radius of the sphere around the goal whose surface starts the fast march (voxels)."""
 DEFAULT_CACHE_CAPACITY = 8
 """Goal fields a :class:`GoalFieldCache` keeps by default."""
+FieldT = TypeVar("FieldT")
 
 
 @dataclass(frozen=True, eq=False)
@@ -293,23 +296,31 @@ def optimal_heading_rad(field: ScalarField, points_m: object) -> FloatArray:
     return np.where(np.hypot(dx, dy) > 0.0, np.arctan2(-dy, -dx), 0.0)
 
 
-class GoalFieldCache:
-    """Geodesic fields of one grid by goal, computed once per goal voxel (least recently used).
+class GoalFieldCache(Generic[FieldT]):
+    """Fields of one grid by goal, computed once per goal voxel (least recently used).
 
     Args:
         grid: the (inflated) occupancy the fields are computed on.
         capacity: fields kept; the least recently used one is dropped beyond it.
+        compute: the field of a goal, ``compute(grid, goal_m)``; by default the geodesic
+            distance (:func:`geodesic_distance`).
 
     Raises:
         ValueError: ``capacity`` is below 1.
     """
 
-    def __init__(self, grid: OccupancyGrid, capacity: int = DEFAULT_CACHE_CAPACITY) -> None:
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        capacity: int = DEFAULT_CACHE_CAPACITY,
+        compute: Callable[[OccupancyGrid, object], FieldT] = geodesic_distance,  # type: ignore[assignment]
+    ) -> None:
         if capacity < 1:
             raise ValueError(f"capacity must be at least 1, got {capacity}")
         self._grid = grid
         self._capacity = capacity
-        self._fields: OrderedDict[tuple[int, int, int], ScalarField] = OrderedDict()
+        self._compute = compute
+        self._fields: OrderedDict[tuple[int, int, int], FieldT] = OrderedDict()
 
     @property
     def grid(self) -> OccupancyGrid:
@@ -319,11 +330,11 @@ class GoalFieldCache:
     def __len__(self) -> int:
         return len(self._fields)
 
-    def get(self, goal_m: object) -> ScalarField:
-        """The geodesic field to ``goal_m`` (see :func:`geodesic_distance`), cached by voxel.
+    def get(self, goal_m: object) -> FieldT:
+        """The field to ``goal_m``, cached by the goal's voxel.
 
         Raises:
-            ValueError: as :func:`geodesic_distance`.
+            ValueError: as ``compute`` (:func:`geodesic_distance` by default).
         """
         i, j, k = (int(index) for index in self._grid.world_to_index(goal_m)[0])
         key = (i, j, k)
@@ -331,7 +342,7 @@ class GoalFieldCache:
         if field is not None:
             self._fields.move_to_end(key)
             return field
-        field = geodesic_distance(self._grid, goal_m)
+        field = self._compute(self._grid, goal_m)
         self._fields[key] = field
         if len(self._fields) > self._capacity:
             self._fields.popitem(last=False)

@@ -14,6 +14,7 @@ from flight.types import Observation, Waypoint
 from planning.astar import astar
 from planning.expert import ExpertPolicy
 from planning.fields import geodesic_distance
+from planning.slope_paths import slope_limited_paths
 from sim.episode import run_episode
 from sim.episodes import draw_episodes
 from sim.policies import make_sim_policy
@@ -21,6 +22,7 @@ from sim.profile import load_sim_profile
 from sim.scene import load_scene, scene_names
 
 EPISODES = 3
+SLOPE_DEG = 44.0  # the view cone's vertical half-angle in configs/sim.yaml
 
 
 class _TimedExpert:
@@ -62,12 +64,16 @@ def run() -> dict[str, float]:
         raise TypeError("the expert policy is not an ExpertPolicy")
     grid = expert.maps.planning_grid
     field_s: list[float] = []
+    slope_s: list[float] = []
     astar_first_ms: list[float] = []
     astar_again_ms: list[float] = []
     for episode in episodes:
         start_s = time.perf_counter()
         field = geodesic_distance(grid, episode.goal_m)
         field_s.append(time.perf_counter() - start_s)
+        start_s = time.perf_counter()
+        slope_limited_paths(grid, episode.goal_m, SLOPE_DEG)
+        slope_s.append(time.perf_counter() - start_s)
         for times in (astar_first_ms, astar_again_ms):
             start_ns = time.perf_counter_ns()
             astar(grid, episode.start_m, episode.goal_m, field)
@@ -79,6 +85,8 @@ def run() -> dict[str, float]:
     astar_first, astar_again = statistics.median(astar_first_ms), statistics.median(astar_again_ms)
     return {
         "fmm_field_s": statistics.median(field_s),
+        "slope_paths_s": statistics.median(slope_s),
+        "slope_paths_over_fmm": statistics.median(slope_s) / statistics.median(field_s),
         "expert_decision_ms": statistics.median(timed.decision_ms),
         "candidates": float(statistics.median(timed.candidates)),
         "decisions": float(len(timed.decision_ms)),

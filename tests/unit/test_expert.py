@@ -143,3 +143,27 @@ def test_a_preferred_clearance_gives_the_corner_a_wide_berth(maps: ExpertMaps) -
 def test_a_preferred_clearance_must_exceed_the_minimum() -> None:
     with pytest.raises(ValueError, match="preferred_clearance_m"):
         ExpertConfig(min_clearance_m=0.2, preferred_clearance_m=0.15)
+
+
+def test_a_slope_limit_must_lie_between_level_and_vertical() -> None:
+    with pytest.raises(ValueError, match="max_path_slope_deg"):
+        ExpertConfig(max_path_slope_deg=90.0)
+
+
+def test_with_a_slope_limit_it_takes_the_ramp_instead_of_the_shaft() -> None:
+    """Above a hole in a floor, the goal below: the way the view cone allows is round the
+    floor's open end, not straight down the hole."""
+    shape = (80, 30, 48)  # 4 m x 1.5 m x 2.4 m
+    occupied = np.zeros(shape, dtype=bool)
+    occupied[:, :, 0] = True
+    occupied[:52, :, 22:26] = True  # a floor over z in [1.1, 1.3], open beyond x 2.6 m
+    occupied[12:18, 12:18, 22:26] = False  # a 0.3 m hole at x, y in [0.6, 0.9]
+    raw = OccupancyGrid(np.zeros(3), RESOLUTION_M, occupied)
+    planning = raw.inflated(RADIUS_M)
+    shaft = ExpertMaps(planning, signed_distance(raw), GoalFieldCache(planning), RADIUS_M)
+    start, goal = np.array([0.75, 0.75, 1.8]), np.array([0.75, 0.75, 0.6])
+    advance_m = []
+    for slope in (None, 44.0):
+        policy = ExpertPolicy(shaft, LIMITS, CONE, ExpertConfig(max_path_slope_deg=slope), seed=1)
+        advance_m.append(policy.propose(observe(start, 0.0, goal)).position_m[0])
+    assert advance_m[0] < 0.2 < advance_m[1]
