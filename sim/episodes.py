@@ -25,7 +25,7 @@ import numpy as np
 
 from planning.astar import NoPathError, astar, path_length_m
 from planning.expert import ExpertMaps
-from planning.fields import UNREACHABLE_M, GoalFieldCache
+from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField
 from planning.occupancy import OccupancyGrid
 from sim.maps import CACHE_DIR, profile_maps
 from sim.profile import SimProfile
@@ -186,7 +186,9 @@ class _Sampler:
         self._points = _candidate_points(maps, scene)
         # Fast Marching fields of recent starts, and the starts that gave an episode of
         # each category: reusing them with new goals saves most of the fields.
-        self._fields = GoalFieldCache(maps.planning_grid, capacity=FIELD_CACHE_STARTS)
+        self._fields: GoalFieldCache[ScalarField] = GoalFieldCache(
+            maps.planning_grid, capacity=FIELD_CACHE_STARTS
+        )
         self._fertile: dict[str, list[np.ndarray]] = {c: [] for c in CATEGORIES}
         corridors = [room for room in scene.rooms if room.kind == "corridor"]
         in_corridor = np.zeros(len(self._points), dtype=bool)
