@@ -3,7 +3,8 @@
 Benchmarks:
     planner: min-snap closed form (single and batched) against the stacked linear solve.
     sim: physics real-time factor with the controller in the loop, camera frame time.
-    expert: one goal's Fast Marching field in the novel scene, time and candidates per decision.
+    expert: one goal's Fast Marching field and slope-limited paths in the novel scene,
+        time and candidates per decision.
     perception: the learned policy's step, its encoder and decoder, the paper's ResNet-50 encoder.
     recorder: the flight loop's tick latency with and without a flight log, same flights.
     sitl: the sim.sitl stand-ins through cflib, motioncapture and CPX (connect, log, rates).

@@ -45,8 +45,9 @@ class _TimedExpert:
 
 
 def run() -> dict[str, float]:
-    """``fmm_field_s``, ``expert_decision_ms`` and ``candidates`` (medians), the set-up and
-    A* figures first and again, and their ratios."""
+    """``fmm_field_s``, ``slope_paths_s`` (the first goal's, which builds the scene's step
+    graph, too), ``expert_decision_ms`` and ``candidates`` (medians), the set-up and A*
+    figures first and again, and their ratios."""
     profile = load_sim_profile()
     setup_first_s: list[float] = []
     setup_again_s: list[float] = []
@@ -85,6 +86,7 @@ def run() -> dict[str, float]:
     astar_first, astar_again = statistics.median(astar_first_ms), statistics.median(astar_again_ms)
     return {
         "fmm_field_s": statistics.median(field_s),
+        "slope_paths_first_s": slope_s[0],
         "slope_paths_s": statistics.median(slope_s),
         "slope_paths_over_fmm": statistics.median(slope_s) / statistics.median(field_s),
         "expert_decision_ms": statistics.median(timed.decision_ms),
