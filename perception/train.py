@@ -5,7 +5,10 @@ decay 1e-2. The encoder is frozen, so each image is encoded once and its feature
 cached beside the data (``DIR/features/ENCODER/...``, see ``perception.dataset``); the
 validation split is by episode (both directions of an episode fall on the same side).
 Losses per epoch go to ``OUT.csv`` and ``OUT.png``; the weights of the epoch with the
-lowest validation loss are kept.
+lowest validation loss are kept. After every epoch the training state is saved to
+``OUT.resume.pt``, so an interrupted training resumes at its next epoch when run again
+with the same data and settings (and gives the model an uninterrupted one would); the
+file is removed once the model is written.
 """
 
 from __future__ import annotations
@@ -136,9 +139,18 @@ def train_decoder(
     epochs: int,
     seed: int,
     config: DecoderConfig = DEFAULT_DECODER,
+    resume_path: Path | None = None,
 ) -> tuple[WaypointDecoder, list[dict[str, float]]]:
     """Train a decoder on waypoints ``targets`` (N, 4); it and the per-epoch ``train_loss``
-    and ``val_loss`` (MSE of ``[x, y, z, cos yaw, sin yaw]``)."""
+    and ``val_loss`` (MSE of ``[x, y, z, cos yaw, sin yaw]``).
+
+    With ``resume_path`` the state after every epoch (weights, optimiser, random number
+    generators, losses) is written there, and a state found there is continued from.
+
+    Raises:
+        ValueError: the state at ``resume_path`` belongs to other data or settings.
+    """
+    fingerprint = _fingerprint(features, state, targets, validation, epochs, seed, config)
     torch.manual_seed(seed)
     x = torch.from_numpy(features)
     s = torch.from_numpy(state)
@@ -151,7 +163,22 @@ def train_decoder(
     generator = torch.Generator().manual_seed(seed)
     history: list[dict[str, float]] = []
     best_loss, best_state = float("inf"), decoder.state_dict()
-    for epoch in range(epochs):
+    first_epoch = 0
+    if resume_path is not None and resume_path.exists():
+        saved = torch.load(resume_path, weights_only=False)
+        if saved["fingerprint"] != fingerprint:
+            raise ValueError(
+                f"{resume_path} holds the state of a training on other data or settings: "
+                "delete it to start afresh"
+            )
+        decoder.load_state_dict(saved["decoder"])
+        optimiser.load_state_dict(saved["optimiser"])
+        generator.set_state(saved["generator"])
+        torch.set_rng_state(saved["torch_rng"])
+        history, best_loss, best_state = saved["history"], saved["best_loss"], saved["best"]
+        first_epoch = len(history)
+        print(f"resumed from {resume_path} after epoch {first_epoch}", file=sys.stderr)
+    for epoch in range(first_epoch, epochs):
         decoder.train()
         order = train_index[torch.randperm(len(train_index), generator=generator)]
         total = 0.0
@@ -174,8 +201,47 @@ def train_decoder(
         if val_loss < best_loss:
             best_loss = val_loss
             best_state = {k: v.clone() for k, v in decoder.state_dict().items()}
+        if resume_path is not None:
+            progress = {
+                "fingerprint": fingerprint,
+                "decoder": decoder.state_dict(),
+                "optimiser": optimiser.state_dict(),
+                "generator": generator.get_state(),
+                "torch_rng": torch.get_rng_state(),
+                "history": history,
+                "best_loss": best_loss,
+                "best": best_state,
+            }
+            partial = resume_path.with_name(resume_path.name + ".tmp")
+            torch.save(progress, partial)
+            partial.replace(resume_path)
     decoder.load_state_dict(best_state)
     return decoder.eval(), history
+
+
+def _fingerprint(
+    features: np.ndarray,
+    state: np.ndarray,
+    targets: np.ndarray,
+    validation: np.ndarray,
+    epochs: int,
+    seed: int,
+    config: DecoderConfig,
+) -> dict[str, Any]:
+    """What a resumed training must share with the one it continues (data checksummed)."""
+    checksum = 0
+    for array in (features[:: max(len(features) // 4096, 1)], state, targets, validation):
+        checksum = zlib.crc32(np.ascontiguousarray(array).tobytes(), checksum)
+    return {
+        "shape": list(features.shape),
+        "checksum": checksum,
+        "epochs": epochs,
+        "seed": seed,
+        "config": asdict(config),
+        "learning_rate": LEARNING_RATE,
+        "weight_decay": WEIGHT_DECAY,
+        "batch_size": BATCH_SIZE,
+    }
 
 
 @torch.no_grad()
@@ -248,8 +314,9 @@ def train_model(
     state = np.concatenate([mirrored_state if flip else plain_state for flip, _ in views])
     targets = np.concatenate([mirror_waypoints(targets) if flip else targets for flip, _ in views])
     view_validation = np.concatenate([validation] * len(views))
+    resume_path = out.with_suffix(".resume.pt")
     decoder, history = train_decoder(
-        features, state, targets, view_validation, epochs, seed, config
+        features, state, targets, view_validation, epochs, seed, config, resume_path
     )
     manifests = [read_manifest(folder) for folder in folders]
     metadata: dict[str, Any] = {
@@ -284,6 +351,7 @@ def train_model(
         **metadata,
     }
     write_json(out.with_suffix(".json"), card)
+    resume_path.unlink()
     return model
 
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -233,6 +236,81 @@ def test_decoder_training_lowers_the_loss() -> None:
     assert history[-1]["train_loss"] < history[0]["train_loss"]
 
 
+RESUMABLE_TRAINING = """
+import sys
+from pathlib import Path
+import numpy as np
+from perception.network import DecoderConfig, state_vector
+from perception.train import train_decoder
+
+rng = np.random.default_rng(0)
+goal = rng.uniform(-3.0, 3.0, (3000, 3))
+state = state_vector(goal, np.zeros((3000, 3)), np.zeros(3000))
+targets = np.column_stack([np.tanh(goal) * 0.8, np.zeros(3000)])
+features = rng.normal(size=(3000, 64)).astype(np.float16)
+validation = np.arange(3000) % 5 == 0
+resume = Path(sys.argv[1]) if len(sys.argv) > 1 else None
+decoder, history = train_decoder(
+    features, state, targets, validation, 60, 0, DecoderConfig(hidden_size=64), resume
+)
+print(repr([round(row["val_loss"], 9) for row in history]))
+print(repr(float(sum(p.double().sum() for p in decoder.parameters()))))
+"""
+
+
+def _run_training(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", RESUMABLE_TRAINING, *args],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+    )
+
+
+def test_an_interrupted_training_resumes_where_it_stopped(tmp_path: Path) -> None:
+    resume = tmp_path / "m.resume.pt"
+    process = subprocess.Popen(
+        [sys.executable, "-c", RESUMABLE_TRAINING, str(resume)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and process.poll() is None:
+            if resume.exists() and len(torch.load(resume, weights_only=False)["history"]) >= 3:
+                break
+            time.sleep(0.01)
+        else:
+            pytest.fail("the training ended or stalled before its third epoch was saved")
+        process.kill()  # interrupted mid-training, as by a session's end
+        process.wait()
+    finally:
+        if process.poll() is None:
+            process.kill()
+    stopped_after = len(torch.load(resume, weights_only=False)["history"])
+    assert 3 <= stopped_after < 60
+    resumed = _run_training(str(resume))
+    assert f"resumed from {resume} after epoch {stopped_after}" in resumed.stderr
+    assert resumed.stderr.count("epoch ") == 1 + 60 - stopped_after  # only the epochs left
+    # The same losses and weights as one uninterrupted training.
+    assert resumed.stdout == _run_training().stdout
+
+
+def test_a_resume_file_of_another_training_is_refused(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    goal = rng.uniform(-3.0, 3.0, (200, 3))
+    state = state_vector(goal, np.zeros((200, 3)), np.zeros(200))
+    targets = np.column_stack([np.tanh(goal), np.zeros(200)])
+    features = rng.normal(size=(200, 16)).astype(np.float16)
+    validation = np.arange(200) % 5 == 0
+    resume = tmp_path / "m.resume.pt"
+    config = DecoderConfig(hidden_size=16)
+    train_decoder(features, state, targets, validation, 2, 0, config, resume)
+    with pytest.raises(ValueError, match=r"m\.resume\.pt holds the state of a training on other"):
+        train_decoder(features, state, targets * 0.5, validation, 2, 0, config, resume)
+
+
 def test_a_recoloured_look_keeps_the_shapes_and_changes_the_colours() -> None:
     images = np.zeros((2, 32, 32, 3), dtype=np.uint8)
     images[:, :, 16:] = (200, 40, 40)  # a red right half on black
@@ -251,6 +329,7 @@ def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Pat
     out = tmp_path / "model.pt"
     model = train_model(data, out, write_encoder(tmp_path / "enc.pt"), epochs=3, seed=0)
     assert out.exists() and out.with_suffix(".csv").exists() and out.with_suffix(".png").exists()
+    assert not out.with_suffix(".resume.pt").exists()  # removed once the model is written
     assert len(out.with_suffix(".csv").read_text().splitlines()) == 4
     caches = sorted(path.name for path in (data / "features").iterdir())
     base = caches[0]
