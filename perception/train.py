@@ -212,6 +212,7 @@ def train_decoder(
                 "best_loss": best_loss,
                 "best": best_state,
             }
+            resume_path.parent.mkdir(parents=True, exist_ok=True)
             partial = resume_path.with_name(resume_path.name + ".tmp")
             torch.save(progress, partial)
             partial.replace(resume_path)
