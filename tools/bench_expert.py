@@ -22,7 +22,6 @@ from sim.profile import load_sim_profile
 from sim.scene import load_scene, scene_names
 
 EPISODES = 3
-SLOPE_DEG = 44.0  # the view cone's vertical half-angle in configs/sim.yaml
 
 
 class _TimedExpert:
@@ -64,6 +63,7 @@ def run() -> dict[str, float]:
     if not isinstance(expert, ExpertPolicy):
         raise TypeError("the expert policy is not an ExpertPolicy")
     grid = expert.maps.planning_grid
+    slope_deg = profile.navigation.view_cone.vertical_fov_deg / 2.0  # as high as a waypoint may lie
     field_s: list[float] = []
     slope_s: list[float] = []
     astar_first_ms: list[float] = []
@@ -73,7 +73,7 @@ def run() -> dict[str, float]:
         field = geodesic_distance(grid, episode.goal_m)
         field_s.append(time.perf_counter() - start_s)
         start_s = time.perf_counter()
-        slope_limited_paths(grid, episode.goal_m, SLOPE_DEG)
+        slope_limited_paths(grid, episode.goal_m, slope_deg)
         slope_s.append(time.perf_counter() - start_s)
         for times in (astar_first_ms, astar_again_ms):
             start_ns = time.perf_counter_ns()
