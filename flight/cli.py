@@ -8,6 +8,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
+from flight.atomic_write import atomic_write
+
 
 class ArgumentParser(argparse.ArgumentParser):
     """argparse whose errors are one line, ``PROG: error: MESSAGE`` (usage is in --help)."""
@@ -47,5 +49,5 @@ def fraction(*, closed: bool = True) -> Callable[[str], float]:
 
 def write_json(path: Path, report: Any) -> None:
     """Write a command's report to ``path`` (its folder made if need be) as indented JSON."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=2) + "\n")
+    with atomic_write(path) as partial:
+        partial.write_text(json.dumps(report, indent=2) + "\n")

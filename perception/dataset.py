@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from flight.atomic_write import atomic_write
 from flight.types import FlatState
 
 SAMPLE_DTYPES: dict[str, type[np.generic]] = {
@@ -102,12 +103,10 @@ def write_flight(path: Path, samples: dict[str, np.ndarray], meta: dict[str, Any
     lengths = {len(samples[name]) for name in names}
     if len(lengths) != 1:
         raise ValueError(f"flight arrays differ in length: {sorted(lengths)}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.npz")
     arrays: dict[str, Any] = {name: samples[name] for name in names}
     arrays.update({key: np.asarray(value) for key, value in meta.items()})
-    np.savez_compressed(tmp, **arrays)
-    tmp.replace(path)
+    with atomic_write(path) as partial:
+        np.savez_compressed(partial, **arrays)
 
 
 def read_flight(path: Path) -> dict[str, Any]:
@@ -188,8 +187,5 @@ def read_manifest(data_dir: Path) -> dict[str, Any]:
 
 def write_manifest(data_dir: Path, manifest: dict[str, Any]) -> None:
     """Write the manifest atomically."""
-    path = Path(data_dir) / MANIFEST
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(manifest, indent=2) + "\n")
-    tmp.replace(path)
+    with atomic_write(Path(data_dir) / MANIFEST) as partial:
+        partial.write_text(json.dumps(manifest, indent=2) + "\n")

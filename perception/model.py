@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from flight.atomic_write import atomic_write
 from perception.encoders import Encoder, build_encoder, freeze, load_encoder, to_input
 from perception.network import DecoderConfig, WaypointDecoder, state_vector
 from perception.torchfile import read_torch_file
@@ -77,9 +78,8 @@ class WaypointModel:
             "decoder": self.decoder.state_dict(),
             "metadata": self.metadata,
         }
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        torch.save(data, tmp)
-        tmp.replace(path)
+        with atomic_write(path) as partial:
+            torch.save(data, partial)
 
 
 def load_model(path: Path, encoder_checkpoint: Path | None = None) -> WaypointModel:

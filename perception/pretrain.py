@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from flight.atomic_write import atomic_write
 from flight.cli import ArgumentParser, at_least, fraction
 from flight.frames import matrix_to_quat
 from flight.types import Pose
@@ -210,10 +211,10 @@ def render_chunks(
 def _render_chunk(task: tuple[Path, str, int, int, bool]) -> None:
     path, scene, count, seed, repainted = task
     views = render_views(scene, count, seed, repainted)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.npz")
-    np.savez_compressed(tmp, image=views["image"], normals=views["normals"], valid=views["valid"])
-    tmp.replace(path)
+    with atomic_write(path) as partial:
+        np.savez_compressed(
+            partial, image=views["image"], normals=views["normals"], valid=views["valid"]
+        )
 
 
 def load_views(files: list[Path]) -> tuple[np.ndarray, torch.Tensor, torch.Tensor]:

@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 import torch
 
+from flight.atomic_write import atomic_write
 from flight.cli import ArgumentParser, at_least, fraction, write_json
 from perception.dataset import Samples, flight_files, load_samples, read_manifest
 from perception.encoders import DEFAULT_ENCODER, ENCODER_KINDS, Encoder, load_encoder, to_input
@@ -97,10 +98,8 @@ def cached_features(
                     for i in range(0, len(images), 128)
                 ]
             array = torch.cat(features).numpy().astype(np.float16)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            tmp = target.with_name(target.stem + ".tmp.npy")
-            np.save(tmp, array)
-            tmp.replace(target)
+            with atomic_write(target) as partial:
+                np.save(partial, array)
             bar.advance()
         parts.append(np.load(target))
     bar.close()
@@ -212,10 +211,8 @@ def train_decoder(
                 "best_loss": best_loss,
                 "best": best_state,
             }
-            resume_path.parent.mkdir(parents=True, exist_ok=True)
-            partial = resume_path.with_name(resume_path.name + ".tmp")
-            torch.save(progress, partial)
-            partial.replace(resume_path)
+            with atomic_write(resume_path) as partial:
+                torch.save(progress, partial)
     decoder.load_state_dict(best_state)
     return decoder.eval(), history
 

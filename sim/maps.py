@@ -15,6 +15,7 @@ import hashlib
 import numpy as np
 import pybullet as p
 
+from flight.atomic_write import atomic_write
 from flight.cache import cache_root
 from planning.expert import ExpertMaps
 from planning.fields import GoalFieldCache, ScalarField, signed_distance
@@ -38,12 +39,10 @@ def obstacle_grid(scene: Scene, resolution_m: float = MAP_RESOLUTION_M) -> Occup
         with np.load(path) as data:
             return OccupancyGrid(data["origin_m"], float(data["resolution_m"]), data["occupied"])
     grid = _voxelise(scene, resolution_m)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_suffix(".partial.npz")
-    np.savez_compressed(
-        partial, origin_m=grid.origin_m, resolution_m=grid.resolution_m, occupied=grid.occupied
-    )
-    partial.replace(path)
+    with atomic_write(path) as partial:
+        np.savez_compressed(
+            partial, origin_m=grid.origin_m, resolution_m=grid.resolution_m, occupied=grid.occupied
+        )
     return grid
 
 

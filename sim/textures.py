@@ -12,7 +12,6 @@ gives the same file.
 
 from __future__ import annotations
 
-import os
 import struct
 import zlib
 from collections.abc import Callable
@@ -21,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flight.atomic_write import atomic_write
 from flight.cache import cache_root
 
 PROCEDURAL_PREFIX = "procedural:"
@@ -280,10 +280,8 @@ def _cached(name: str, render: Callable[[str, int], Image], kind: str, seed: int
     """``cache_dir() / name``, written from ``render(kind, seed)`` if missing."""
     path = cache_dir() / name
     if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        write_png(partial, render(kind, seed))
-        partial.replace(path)
+        with atomic_write(path) as partial:
+            write_png(partial, render(kind, seed))
     return path
 
 

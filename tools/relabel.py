@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from flight.atomic_write import atomic_write
 from flight.cli import ArgumentParser, at_least
 from flight.config import ConfigError
 from flight.frames import heading_to_world, quat_to_yaw, world_to_heading
@@ -149,9 +150,8 @@ def share_features(data: Path, out: Path) -> None:
         try:
             os.link(source, target)
         except OSError:  # a copy is written whole or not at all, as the cache's files are
-            tmp = target.with_name(target.stem + ".tmp.npy")
-            shutil.copyfile(source, tmp)
-            tmp.replace(target)
+            with atomic_write(target) as partial:
+                shutil.copyfile(source, partial)
 
 
 def main(argv: list[str] | None = None) -> int:
