@@ -143,8 +143,9 @@ def train_decoder(
     """Train a decoder on waypoints ``targets`` (N, 4); it and the per-epoch ``train_loss``
     and ``val_loss`` (MSE of ``[x, y, z, cos yaw, sin yaw]``).
 
-    With ``resume_path`` the state after every epoch (weights, optimiser, random number
-    generators, losses) is written there, and a state found there is continued from.
+    Each epoch's row also holds its wall time ``epoch_s``. With ``resume_path`` the state
+    after every epoch (weights, optimiser, random number generators, the rows) is written
+    there, and a state found there is continued from.
 
     Raises:
         ValueError: the state at ``resume_path`` belongs to other data or settings.
@@ -178,6 +179,7 @@ def train_decoder(
         first_epoch = len(history)
         print(f"resumed from {resume_path} after epoch {first_epoch}", file=sys.stderr)
     for epoch in range(first_epoch, epochs):
+        epoch_started_s = time.monotonic()
         decoder.train()
         order = train_index[torch.randperm(len(train_index), generator=generator)]
         total = 0.0
@@ -192,7 +194,14 @@ def train_decoder(
             total += loss.item() * len(batch)
         train_loss = total / max(len(order), 1)
         val_loss = _mse(decoder, x, s, y, val_index) if len(val_index) else train_loss
-        history.append({"epoch": epoch + 1, "train_loss": train_loss, "val_loss": val_loss})
+        history.append(
+            {
+                "epoch": epoch + 1,
+                "train_loss": train_loss,
+                "val_loss": val_loss,
+                "epoch_s": round(time.monotonic() - epoch_started_s, 2),
+            }
+        )
         print(
             f"epoch {epoch + 1}/{epochs}: train {train_loss:.4f} val {val_loss:.4f}",
             file=sys.stderr,
@@ -313,6 +322,7 @@ def train_model(
     targets = np.concatenate([mirror_waypoints(targets) if flip else targets for flip, _ in views])
     view_validation = np.concatenate([validation] * len(views))
     resume_path = out.with_suffix(".resume.pt")
+    setup_s = time.monotonic() - started_s
     decoder, history = train_decoder(
         features, state, targets, view_validation, epochs, seed, config, resume_path
     )
@@ -333,7 +343,8 @@ def train_model(
         "learning_rate": LEARNING_RATE,
         "weight_decay": WEIGHT_DECAY,
         "best_val_loss": min(row["val_loss"] for row in history),
-        "train_s": round(time.monotonic() - started_s, 1),
+        # Every epoch's time, those of an interrupted run included, and this run's set-up.
+        "train_s": round(setup_s + sum(row["epoch_s"] for row in history), 1),
     }
     checkpoint = None if encoder_kind == "compact" else Path(encoder_checkpoint)
     model = WaypointModel(encoder_kind, encoder, decoder, checkpoint, metadata)

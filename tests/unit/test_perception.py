@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import subprocess
 import sys
 import time
@@ -288,11 +289,16 @@ def test_an_interrupted_training_resumes_where_it_stopped(tmp_path: Path) -> Non
     finally:
         if process.poll() is None:
             process.kill()
-    stopped_after = len(torch.load(resume, weights_only=False)["history"])
+    interrupted = torch.load(resume, weights_only=False)["history"]
+    stopped_after = len(interrupted)
     assert 3 <= stopped_after < 60
     resumed = _run_training(str(resume))
     assert f"resumed from {resume} after epoch {stopped_after}" in resumed.stderr
     assert resumed.stderr.count("epoch ") == 1 + 60 - stopped_after  # only the epochs left
+    # The epochs' times survive the interruption: the interrupted run's rows are kept.
+    finished = torch.load(resume, weights_only=False)["history"]
+    assert finished[:stopped_after] == interrupted and len(finished) == 60
+    assert all(row["epoch_s"] > 0 for row in finished)
     # The same losses and weights as one uninterrupted training.
     assert resumed.stdout == _run_training().stdout
 
@@ -330,7 +336,10 @@ def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Pat
     model = train_model(data, out, write_encoder(tmp_path / "enc.pt"), epochs=3, seed=0)
     assert out.exists() and out.with_suffix(".csv").exists() and out.with_suffix(".png").exists()
     assert not out.with_suffix(".resume.pt").exists()  # removed once the model is written
-    assert len(out.with_suffix(".csv").read_text().splitlines()) == 4
+    rows = list(csv.DictReader(out.with_suffix(".csv").open()))
+    assert [int(row["epoch"]) for row in rows] == [1, 2, 3]
+    epochs_s = sum(float(row["epoch_s"]) for row in rows)
+    assert epochs_s > 0 and model.metadata["train_s"] >= round(epochs_s, 1)
     caches = sorted(path.name for path in (data / "features").iterdir())
     base = caches[0]
     assert caches == [base, f"{base}-look1", f"{base}-look2", f"{base}-mirrored"]
