@@ -101,9 +101,15 @@ def log_battery(cf, seconds: float, fault: str | None = None, control=None):
 @pytest.mark.parametrize("percent", [30.0])
 def test_radio_loss_drops_that_share_of_log_packets(control: ControlClient, percent: float) -> None:
     with connected() as cf:
+        before = control.request("status")["radio"]
         received = log_battery(cf, 1.5, f"radio-loss:ms=2000,percent={percent}", control)
-    assert 0.5 * (100 - percent) < len(received) / 1.5 < 1.1 * (100 - percent)
-    assert control.request("status")["radio"]["packets_lost"] > 20
+        after = control.request("status")["radio"]
+    sent = after["log_packets"] - before["log_packets"]
+    lost = after["packets_lost"] - before["packets_lost"]
+    # Counted by the SITL, so a loaded host that reads its packets late counts the same.
+    assert lost > 20 and 0.5 * percent < 100 * lost / (sent + lost) < 1.5 * percent
+    # The host gets what was sent and nothing that was dropped.
+    assert 0.5 * sent * (1 - percent / 100) < len(received) <= sent
 
 
 def test_link_cut_silences_the_link_then_it_recovers(control: ControlClient) -> None:
