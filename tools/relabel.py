@@ -141,10 +141,11 @@ def relabel(data: Path, out: Path, config: Path, workers: int) -> int:
 
 
 def share_features(data: Path, out: Path) -> None:
-    """Hard-link (or copy) the feature cache of ``data`` into ``out``, file by file."""
+    """Hard-link (or copy) the feature cache of ``data`` into ``out``, file by file (not
+    the partial files an interrupted encoding left)."""
     for source in sorted((data / "features").rglob("*.npy")):
         target = out / source.relative_to(data)
-        if target.exists():
+        if target.exists() or source.name.endswith(".tmp.npy"):
             continue
         target.parent.mkdir(parents=True, exist_ok=True)
         try:

@@ -261,3 +261,14 @@ def test_flights_without_a_recorded_state_are_refused_by_name(
     error = capsys.readouterr().err
     assert str(old_path) in error and "plan_start" in error
     assert not (tmp_path / "new").exists()
+
+
+def test_relabelling_links_the_feature_cache_but_not_partial_files(tmp_path: Path) -> None:
+    cache = tmp_path / "data" / "features" / "enc" / "round_0" / "s"
+    cache.mkdir(parents=True)
+    np.save(cache / "000-0000-0.npy", np.ones((2, 4), dtype=np.float16))
+    np.save(cache / "000-0001-0.123.tmp.npy", np.ones((1, 4), dtype=np.float16))
+    relabel.share_features(tmp_path / "data", tmp_path / "out")
+    linked = tmp_path / "out" / "features" / "enc" / "round_0" / "s"
+    assert [p.name for p in linked.iterdir()] == ["000-0000-0.npy"]
+    assert (linked / "000-0000-0.npy").samefile(cache / "000-0000-0.npy")
