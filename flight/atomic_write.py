@@ -25,3 +25,9 @@ def atomic_write(path: Path) -> Iterator[Path]:
         partial.replace(path)
     finally:
         partial.unlink(missing_ok=True)
+
+
+def is_partial(path: Path) -> bool:
+    """Whether ``path`` is the temporary file of an :func:`atomic_write` (one a killed
+    process may have left), not a finished file."""
+    return Path(path).stem.endswith(".tmp")

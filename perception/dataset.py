@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from flight.atomic_write import atomic_write
+from flight.atomic_write import atomic_write, is_partial
 from flight.types import FlatState
 
 SAMPLE_DTYPES: dict[str, type[np.generic]] = {
@@ -117,11 +117,7 @@ def read_flight(path: Path) -> dict[str, Any]:
 
 def flight_files(data_dir: Path) -> list[Path]:
     """Every finished flight file under ``data_dir``, in a fixed order."""
-    return sorted(
-        path
-        for path in Path(data_dir).glob("round_*/*/*.npz")
-        if not path.name.endswith(".tmp.npz")
-    )
+    return sorted(path for path in Path(data_dir).glob("round_*/*/*.npz") if not is_partial(path))
 
 
 def count_samples(files: list[Path]) -> int:

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from flight.atomic_write import atomic_write
+from flight.atomic_write import atomic_write, is_partial
 from flight.cli import ArgumentParser, at_least
 from flight.config import ConfigError
 from flight.frames import heading_to_world, quat_to_yaw, world_to_heading
@@ -145,7 +145,7 @@ def share_features(data: Path, out: Path) -> None:
     the partial files an interrupted encoding left)."""
     for source in sorted((data / "features").rglob("*.npy")):
         target = out / source.relative_to(data)
-        if target.exists() or source.name.endswith(".tmp.npy"):
+        if target.exists() or is_partial(source):
             continue
         target.parent.mkdir(parents=True, exist_ok=True)
         try:

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flight.atomic_write import atomic_write
+from flight.atomic_write import atomic_write, is_partial
 
 
 def test_the_file_appears_only_when_the_block_ends(tmp_path: Path) -> None:
@@ -15,8 +15,9 @@ def test_the_file_appears_only_when_the_block_ends(tmp_path: Path) -> None:
     with atomic_write(target) as partial:
         np.savez_compressed(partial, x=np.arange(3))
         assert partial.parent == target.parent
-        assert partial.name.endswith(".tmp.npz")
+        assert partial.name.endswith(".tmp.npz") and is_partial(partial)
         assert partial.exists() and not target.exists()
+    assert not is_partial(target)
     with np.load(target) as data:
         assert data["x"].tolist() == [0, 1, 2]
     assert [p.name for p in target.parent.iterdir()] == ["flight.npz"]
