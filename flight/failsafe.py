@@ -169,8 +169,12 @@ class FlightMonitor:
         probes, config = self._probes, self._config
         if self._fence is not None:
             ahead = state.position_m + state.velocity_mps * config.geofence.lookahead_s
-            breach = not (self._fence.contains(state.position_m) and self._fence.contains(ahead))
-            detail = f"predicted at {np.round(ahead, 2).tolist()}, outside {self._fence.describe()}"
+            breach = not self._fence.contains_path(np.stack([state.position_m, ahead]))
+            detail = (
+                f"predicted at {np.round(ahead, 2).tolist()}, outside {self._fence.describe()}"
+                if breach
+                else ""
+            )
             self._update(self._cases["geofence"], now_s, breach, detail)
         if probes is None:
             return self._verdict(now_s, None)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -132,12 +133,27 @@ class Geofence:
 
     def _inside(self, points: np.ndarray, inset_m: float) -> np.ndarray:
         """Per row of ``points`` (N, 3): inside the polygon and the z range, ``inset_m`` in."""
+        if self.min_m is not None and self.max_m is not None:
+            low_m, high_m = self._box_limits_m
+            within = (points >= low_m + inset_m) & (points <= high_m - inset_m)
+            return np.all(within, axis=1)
         low, high = self.z_range_m
         z = points[:, 2]
-        inside = (z >= low + inset_m) & (z <= high - inset_m) & _in_polygon(points, self.corners_xy)
+        edges = self._edges_m
+        inside = (z >= low + inset_m) & (z <= high - inset_m) & _in_polygon(points, edges)
         if inset_m > 0.0:
-            inside &= _distance_to_edges(points, self.corners_xy) >= inset_m
+            inside &= _distance_to_edges(points, edges) >= inset_m
         return inside
+
+    @cached_property
+    def _box_limits_m(self) -> tuple[np.ndarray, np.ndarray]:
+        """A box's lower and upper corners as arrays."""
+        return np.asarray(self.min_m, dtype=float), np.asarray(self.max_m, dtype=float)
+
+    @cached_property
+    def _edges_m(self) -> _Edges:
+        """The polygon's edges, computed once."""
+        return _Edges.of(self.corners_xy)
 
     def _inner_depth_m(self) -> float:
         """Half the height, or less where the polygon is thinner: the largest sensible margin."""
@@ -152,24 +168,36 @@ def _signed_area(corners: np.ndarray) -> float:
     return float(0.5 * (np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
-def _in_polygon(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
+@dataclass(frozen=True)
+class _Edges:
+    """A polygon's edges: start corners (N, 2), edge vectors (N, 2), squared lengths (N,)."""
+
+    start: np.ndarray
+    vector: np.ndarray
+    length2: np.ndarray
+
+    @classmethod
+    def of(cls, corners: np.ndarray) -> _Edges:
+        vector = np.roll(corners, -1, axis=0) - corners
+        return cls(corners, vector, (vector * vector).sum(axis=1))
+
+
+def _in_polygon(points: np.ndarray, edges: _Edges) -> np.ndarray:
     """Even-odd rule per point (x, y of each row); points on an edge count as inside."""
     x, y = points[:, 0:1], points[:, 1:2]
-    x0, y0 = corners[:, 0], corners[:, 1]
-    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
-    straddles = (y0 > y) != (y1 > y)
+    x0, y0 = edges.start[:, 0], edges.start[:, 1]
+    dx, dy = edges.vector[:, 0], edges.vector[:, 1]
+    straddles = (y0 > y) != (y0 + dy > y)
     with np.errstate(divide="ignore", invalid="ignore"):
-        crossing_x = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+        crossing_x = x0 + (y - y0) * dx / dy
     crossings = (straddles & (x < crossing_x)).sum(axis=1)
-    on_edge = _distance_to_edges(points, corners) <= 1e-9
+    on_edge = _distance_to_edges(points, edges) <= 1e-9
     return (crossings % 2 == 1) | on_edge
 
 
-def _distance_to_edges(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
+def _distance_to_edges(points: np.ndarray, edges: _Edges) -> np.ndarray:
     """Per point, the distance in x, y to the nearest edge of the polygon."""
-    start = corners[None, :, :]
-    edge = np.roll(corners, -1, axis=0)[None, :, :] - start
-    offset = points[:, None, :2] - start
-    along = np.clip((offset * edge).sum(axis=2) / (edge * edge).sum(axis=2), 0.0, 1.0)
-    nearest = start + along[:, :, None] * edge
-    return np.linalg.norm(points[:, None, :2] - nearest, axis=2).min(axis=1)
+    offset = points[:, None, :2] - edges.start
+    along = np.clip((offset * edges.vector).sum(axis=2) / edges.length2, 0.0, 1.0)
+    gap = offset - along[:, :, None] * edges.vector
+    return np.sqrt((gap * gap).sum(axis=2).min(axis=1))

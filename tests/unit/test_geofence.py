@@ -69,3 +69,27 @@ def test_a_polygon_prism_knows_its_inside_corner() -> None:
 def test_a_malformed_fence_is_refused(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         Geofence(**kwargs)  # type: ignore[arg-type]
+
+
+def test_a_box_and_the_prism_of_its_corners_agree_everywhere() -> None:
+    box = Geofence.box((-1.0, 0.5, 0.0), (3.0, 2.5, 2.0), margin_m=0.25)
+    prism = Geofence(
+        polygon_m=((-1.0, 0.5), (3.0, 0.5), (3.0, 2.5), (-1.0, 2.5)),
+        floor_m=0.0,
+        ceiling_m=2.0,
+        margin_m=0.25,
+    )
+    rng = np.random.default_rng(3)
+    points = rng.uniform((-1.5, 0.0, -0.3), (3.5, 3.0, 2.3), (400, 3))
+    points[:20, 0] = 3.0  # on a wall: inside
+    inside = [box.contains(point) for point in points]
+    assert inside == [prism.contains(point) for point in points]
+    assert 50 < sum(inside) < 350
+    margin = [box.inside_margin(point) for point in points]
+    assert margin == [prism.inside_margin(point) for point in points]
+    assert sum(margin) < sum(inside)
+    for start, target in zip(points[:40], points[40:80], strict=True):
+        from_box, from_prism = box.clip(start, target), prism.clip(start, target)
+        assert (from_box is None) == (from_prism is None)
+        if from_box is not None and from_prism is not None:
+            assert np.allclose(from_box, from_prism, atol=1e-6)
