@@ -10,8 +10,12 @@ features depend on shape more than on paint). The head is then dropped and the e
 saved, to be frozen.
 
 Resumable: views are rendered in chunks, each written once as
-``OUT/views/SCENE-CHUNK[-repainted].npz``; training restarts from ``OUT/pretrain-last.pt``
-if present.
+``OUT/views/SCENE-seedS-CHUNK-Nviews[-repainted].npz`` (the seed and view count in the
+name, so another run's views are never taken for this one's). The training state after
+every epoch (weights, optimiser, schedule, random number generators, losses) is kept in
+``OUT/pretrain-last.pt``; a run with the same views and settings goes on from its next
+epoch and ends with the encoder an uninterrupted run gives, and a run with others is
+refused.
 """
 
 from __future__ import annotations
@@ -196,7 +200,8 @@ def render_chunks(
         for chunk in range(-(-views // CHUNK_VIEWS)):
             count = min(CHUNK_VIEWS, views - chunk * CHUNK_VIEWS)
             repainted = bool(rng.random() < repaint)
-            path = out / "views" / f"{scene}-{chunk:03d}{'-repainted' if repainted else ''}.npz"
+            look = "-repainted" if repainted else ""
+            path = out / "views" / f"{scene}-seed{seed}-{chunk:03d}-{count}views{look}.npz"
             chunk_seed = seed * 100_003 + scene_index * 1009 + chunk
             tasks.append((path, scene, count, chunk_seed, repainted))
     todo = [task for task in tasks if not task[0].exists()]
@@ -235,7 +240,21 @@ def load_views(files: list[Path]) -> tuple[np.ndarray, torch.Tensor, torch.Tenso
 def pretrain(
     files: list[Path], out: Path, epochs: int, seed: int, batch_size: int = 64
 ) -> tuple[Encoder, list[dict[str, float]]]:
-    """Train the compact encoder and the normals head; the encoder and per-epoch losses."""
+    """Train the compact encoder and the normals head; the encoder and per-epoch losses.
+
+    Each epoch's row also holds its wall time ``epoch_s``.
+
+    Raises:
+        ValueError: ``OUT/pretrain-last.pt`` holds the state of a run on other views or
+            settings.
+    """
+    checkpoint = out / "pretrain-last.pt"
+    fingerprint = {
+        "views": [path.name for path in files],
+        "epochs": epochs,
+        "seed": seed,
+        "batch_size": batch_size,
+    }
     torch.manual_seed(seed)
     images, normals, valid = load_views(files)
     count = len(images)
@@ -250,16 +269,23 @@ def pretrain(
     )
     generator = torch.Generator().manual_seed(seed + 1)
     history: list[dict[str, float]] = []
-    checkpoint = out / "pretrain-last.pt"
-    first_epoch = 0
     if checkpoint.exists():
         state = torch.load(checkpoint, weights_only=True)
+        if state.get("fingerprint") != fingerprint:
+            raise ValueError(
+                f"{checkpoint} holds the state of a pretraining on other views or settings: "
+                "delete it to start afresh"
+            )
         encoder.load_state_dict(state["encoder"])
         head.load_state_dict(state["head"])
         optimiser.load_state_dict(state["optimiser"])
         schedule.load_state_dict(state["schedule"])
-        history, first_epoch = state["history"], state["epoch"] + 1
-    for epoch in range(first_epoch, epochs):
+        generator.set_state(state["generator"])
+        torch.set_rng_state(state["torch_rng"])
+        history = state["history"]
+        print(f"resumed from {checkpoint} after epoch {len(history)}", file=sys.stderr)
+    for epoch in range(len(history), epochs):
+        epoch_started_s = time.monotonic()
         encoder.train()
         head.train()
         shuffled = train_index[torch.randperm(len(train_index), generator=generator)]
@@ -279,23 +305,29 @@ def pretrain(
         bar.close()
         val_loss = _evaluate(encoder, head, images, normals, valid, val_index)
         history.append(
-            {"epoch": epoch + 1, "train_loss": total / len(shuffled), "val_loss": val_loss}
+            {
+                "epoch": epoch + 1,
+                "train_loss": total / len(shuffled),
+                "val_loss": val_loss,
+                "epoch_s": round(time.monotonic() - epoch_started_s, 2),
+            }
         )
         print(
             f"epoch {epoch + 1}: train {total / len(shuffled):.4f} val {val_loss:.4f}",
             file=sys.stderr,
         )
-        torch.save(
-            {
-                "encoder": encoder.state_dict(),
-                "head": head.state_dict(),
-                "optimiser": optimiser.state_dict(),
-                "schedule": schedule.state_dict(),
-                "history": history,
-                "epoch": epoch,
-            },
-            checkpoint,
-        )
+        state = {
+            "fingerprint": fingerprint,
+            "encoder": encoder.state_dict(),
+            "head": head.state_dict(),
+            "optimiser": optimiser.state_dict(),
+            "schedule": schedule.state_dict(),
+            "generator": generator.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "history": history,
+        }
+        with atomic_write(checkpoint) as partial:
+            torch.save(state, partial)
     return encoder, history
 
 
@@ -349,19 +381,24 @@ def main(argv: list[str] | None = None) -> int:
     started_s = time.monotonic()
     files = render_chunks(args.out, scenes, args.views, args.seed, args.workers, args.repaint)
     rendered_s = time.monotonic() - started_s
-    encoder, history = pretrain(files, args.out, args.epochs, args.seed)
-    args.encoder_out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        encoder, history = pretrain(files, args.out, args.epochs, args.seed)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     metadata = {
         "scenes": scenes,
         "views_per_scene": args.views,
         "repaint": args.repaint,
         "epochs": args.epochs,
         "seed": args.seed,
-        "render_s": round(rendered_s, 1),
-        "total_s": round(time.monotonic() - started_s, 1),
+        "render_s": round(rendered_s, 1),  # this run's rendering
+        "train_s": round(sum(row["epoch_s"] for row in history), 1),  # every epoch's
+        "total_s": round(time.monotonic() - started_s, 1),  # this run's wall time
         "history": history,
     }
-    torch.save({"encoder": encoder.state_dict(), "metadata": metadata}, args.encoder_out)
+    with atomic_write(args.encoder_out) as partial:
+        torch.save({"encoder": encoder.state_dict(), "metadata": metadata}, partial)
     write_losses(args.encoder_out, history, "1 - cos of the normal error")
     print(f"encoder written to {args.encoder_out} ({metadata['total_s']} s)")
     return 0

@@ -317,6 +317,85 @@ def test_a_resume_file_of_another_training_is_refused(tmp_path: Path) -> None:
         train_decoder(features, state, targets * 0.5, validation, 2, 0, config, resume)
 
 
+RESUMABLE_PRETRAINING = """
+import sys
+from pathlib import Path
+import numpy as np
+from perception.pretrain import pretrain
+
+views, out = Path(sys.argv[1]), Path(sys.argv[2])
+files = []
+for chunk in range(2):
+    rng = np.random.default_rng(chunk)
+    normals = rng.normal(size=(24, 32, 32, 3))
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    path = views / f"chunk{chunk}.npz"
+    if not path.exists():
+        np.savez(
+            path,
+            image=rng.integers(0, 256, (24, 64, 64, 3), dtype=np.uint8),
+            normals=normals.astype(np.float16),
+            valid=rng.random((24, 32, 32)) < 0.9,
+        )
+    files.append(path)
+encoder, history = pretrain(files, out, int(sys.argv[3]), 0, batch_size=16)
+print(repr([round(row["val_loss"], 9) for row in history]))
+print(repr(float(sum(p.double().sum() for p in encoder.parameters()))))
+"""
+
+
+def _run_pretraining(views: Path, out: Path, epochs: int = 12) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", RESUMABLE_PRETRAINING, str(views), str(out), str(epochs)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+
+
+def test_an_interrupted_pretraining_resumes_to_the_same_encoder(tmp_path: Path) -> None:
+    views, interrupted_out = tmp_path / "views", tmp_path / "interrupted"
+    views.mkdir()
+    checkpoint = interrupted_out / "pretrain-last.pt"
+    process = subprocess.Popen(
+        [sys.executable, "-c", RESUMABLE_PRETRAINING, str(views), str(interrupted_out), "12"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 240.0
+        while time.monotonic() < deadline and process.poll() is None:
+            if checkpoint.exists() and len(torch.load(checkpoint)["history"]) >= 2:
+                break
+            time.sleep(0.01)
+        else:
+            pytest.fail("the pretraining ended or stalled before its second epoch was saved")
+        process.kill()  # interrupted mid-pretraining, as by a session's end
+        process.wait()
+    finally:
+        if process.poll() is None:
+            process.kill()
+    stopped_after = len(torch.load(checkpoint)["history"])
+    assert 2 <= stopped_after < 12
+    resumed = _run_pretraining(views, interrupted_out)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resumed from {checkpoint} after epoch {stopped_after}" in resumed.stderr
+    history = torch.load(checkpoint)["history"]
+    assert len(history) == 12 and all(row["epoch_s"] > 0 for row in history)
+    # The same losses and weights as one uninterrupted pretraining.
+    assert resumed.stdout == _run_pretraining(views, tmp_path / "straight").stdout
+
+
+def test_a_pretraining_state_of_other_settings_is_refused(tmp_path: Path) -> None:
+    views, out = tmp_path / "views", tmp_path / "out"
+    views.mkdir()
+    assert _run_pretraining(views, out, epochs=1).returncode == 0
+    refused = _run_pretraining(views, out, epochs=2)
+    assert refused.returncode != 0
+    assert "pretrain-last.pt holds the state of a pretraining on other views" in refused.stderr
+
+
 def test_a_recoloured_look_keeps_the_shapes_and_changes_the_colours() -> None:
     images = np.zeros((2, 32, 32, 3), dtype=np.uint8)
     images[:, :, 16:] = (200, 40, 40)  # a red right half on black
