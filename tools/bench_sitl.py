@@ -2,8 +2,10 @@
 
 Starts ``python -m sim.sitl`` (configs/sitl.yaml's ports), then measures: cflib's connect
 to ``connected`` with an empty TOC cache and from the cache (medians of 5, and their
-ratio); a 20 ms log block's period from the onboard timestamps and on the host (median
-and p99 of the intervals over 3 s); the OptiTrack frames' rate and their largest
+ratio); the link's round trip, a parameter write until cflib has its echo (median and
+p99 of 50, on loopback: the host stack and the stand-in, no radio); a 20 ms log block's
+period from the onboard timestamps and on the host (median and p99 of the intervals over
+3 s); the OptiTrack frames' rate and their largest
 distance from the simulator's truth over 2 s (the vehicle at rest); the AI-deck's frame
 rate and image sizes in both formats.
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 import logging
 import struct
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -33,6 +36,8 @@ from sim.sitl.launch import SitlProcess
 CONTROL = "tcp://127.0.0.1:19871"
 REPEATS = 5
 LOG_PERIOD_MS = 20
+ROUND_TRIPS = 50
+ROUND_TRIP_PARAM = "kalman.initialX"  # read only when the estimator is reset
 
 
 def _open_link_ms(uri: str, cache: Path) -> float:
@@ -42,6 +47,23 @@ def _open_link_ms(uri: str, cache: Path) -> float:
     elapsed_ms = (time.perf_counter() - started) * 1000.0
     scf.close_link()
     return elapsed_ms
+
+
+def _round_trips_ms(uri: str) -> np.ndarray:
+    echoed = threading.Event()
+    times_ms = []
+    with SyncCrazyflie(uri, cf=Crazyflie()) as scf:
+        scf.wait_for_params()
+        group, name = ROUND_TRIP_PARAM.split(".")
+        scf.cf.param.add_update_callback(group=group, name=name, cb=lambda *_: echoed.set())
+        for index in range(ROUND_TRIPS):
+            echoed.clear()
+            started = time.perf_counter()
+            scf.cf.param.set_value(ROUND_TRIP_PARAM, 0.001 * (index % 2))
+            if not echoed.wait(1.0):
+                raise RuntimeError(f"no echo of the write to {ROUND_TRIP_PARAM} within 1 s")
+            times_ms.append((time.perf_counter() - started) * 1000.0)
+    return np.array(times_ms)
 
 
 def _log_intervals_ms(uri: str) -> tuple[np.ndarray, np.ndarray]:
@@ -108,6 +130,7 @@ def run() -> dict[str, float]:
             control = ControlClient(CONTROL)
             fresh = [_open_link_ms(uri, Path(folder) / f"fresh{i}") for i in range(REPEATS)]
             cached = [_open_link_ms(uri, Path(folder) / "fresh0") for _ in range(REPEATS)]
+            round_trips = _round_trips_ms(uri)
             onboard, host = _log_intervals_ms(uri)
             mocap_hz, mocap_error_mm = _mocap(control.request("status")["position_m"])
             camera = _camera(control)
@@ -117,6 +140,8 @@ def run() -> dict[str, float]:
         "connect_fresh_ms": float(np.median(fresh)),
         "connect_cached_ms": float(np.median(cached)),
         "connect_fresh_over_cached": float(np.median(fresh) / np.median(cached)),
+        "link_round_trip_median_ms": float(np.median(round_trips)),
+        "link_round_trip_p99_ms": float(np.percentile(round_trips, 99)),
         "log_period_requested_ms": float(LOG_PERIOD_MS),
         "log_period_onboard_median_ms": float(np.median(onboard)),
         "log_period_onboard_mean_ms": float(np.mean(onboard)),
