@@ -1,8 +1,11 @@
 """``python -m tools.table1 REPORT.json ...``: evaluation reports as the paper's Table 1.
 
 One Markdown row per report (as written by ``tools.evaluate --json``): policy, scenes,
-success rate with its 95 % interval, collision and timeout rates, and success by
-category. ``--json PATH`` also writes the rows with the paper's figures beside them.
+success rate with its 95 % interval (unfiltered: every episode counts), the success rate
+over the episodes the expert solves (filtered, as the paper's table, whose expert has
+100 %: shown where an expert report over the same episodes is among the reports),
+collision and timeout rates, and success by category. ``--json PATH`` also writes the
+rows with the paper's figures beside them.
 """
 
 from __future__ import annotations
@@ -19,8 +22,23 @@ from sim.episodes import CATEGORIES
 PAPER_SUCCESS = {"expert": 1.00, "learned train": 0.93, "learned novel": 0.76}
 
 
-def table_row(report: dict[str, Any]) -> dict[str, Any]:
-    """The figures of one report that the table shows."""
+def episode_key(record: dict[str, Any]) -> tuple[str, int, int]:
+    """What names an episode across reports: scene, seed and index."""
+    return record["scene"], int(record["seed"]), int(record["index"])
+
+
+def filtered(report: dict[str, Any], expert: dict[str, Any]) -> dict[str, Any] | None:
+    """The success over the episodes ``expert`` solves, if both flew the same episodes."""
+    records = {episode_key(record): record for record in report["episodes_detail"]}
+    solved = {episode_key(r) for r in expert["episodes_detail"] if r["success"]}
+    if {episode_key(r) for r in expert["episodes_detail"]} != set(records) or not solved:
+        return None
+    successes = sum(bool(records[key]["success"]) for key in solved)
+    return {"episodes": len(solved), "success_rate": successes / len(solved)}
+
+
+def table_row(report: dict[str, Any], expert: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The figures of one report that the table shows; filtered by ``expert``'s successes."""
     scenes = sorted(report["by_scene"])
     return {
         "policy": report["policy"],
@@ -28,6 +46,7 @@ def table_row(report: dict[str, Any]) -> dict[str, Any]:
         "episodes": report["episodes"],
         "success_rate": report["success_rate"],
         "ci95": report["ci95"],
+        "filtered": None if expert is None else filtered(report, expert),
         "collision_rate": report["collision_rate"],
         "timeout_rate": report["timeout_rate"],
         "by_category": {
@@ -39,9 +58,23 @@ def table_row(report: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def read_report(path: Path) -> dict[str, Any]:
+    """A ``tools.evaluate`` report, checked for the figures the table takes from it.
+
+    Raises:
+        OSError, ValueError, KeyError, TypeError: it cannot be read or lacks a figure.
+    """
+    report = json.loads(path.read_text())
+    table_row(report)
+    for record in report["episodes_detail"]:
+        episode_key(record)
+    return report
+
+
 def markdown(rows: list[dict[str, Any]]) -> str:
     """The rows as a Markdown table."""
-    header = ["policy", "scenes", "episodes", "success", "95 % CI", "collisions", "timeouts"]
+    header = ["policy", "scenes", "episodes", "success", "95 % CI", "expert-solved"]
+    header += ["collisions", "timeouts"]
     header += list(CATEGORIES)
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
@@ -52,6 +85,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             str(row["episodes"]),
             f"{100 * row['success_rate']:.1f} %",
             f"{100 * low:.0f}-{100 * high:.0f}",
+            _filtered_cell(row.get("filtered")),
             f"{100 * row['collision_rate']:.1f} %",
             f"{100 * row['timeout_rate']:.1f} %",
         ]
@@ -63,19 +97,30 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _filtered_cell(figures: dict[str, Any] | None) -> str:
+    if figures is None:
+        return "-"
+    return f"{100 * figures['success_rate']:.1f} % of {figures['episodes']}"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print the table; exit 2 when a report cannot be read."""
     parser = argparse.ArgumentParser(prog="python -m tools.table1", description=__doc__)
     parser.add_argument("reports", nargs="+", type=Path, help="tools.evaluate JSON reports")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the rows as JSON")
     args = parser.parse_args(argv)
-    rows = []
+    reports = []
     for path in args.reports:
         try:
-            rows.append(table_row(json.loads(path.read_text())))
-        except (OSError, ValueError, KeyError) as error:
+            reports.append(read_report(path))
+        except (OSError, ValueError, KeyError, TypeError) as error:
             print(f"error: {path}: not a tools.evaluate report ({error})", file=sys.stderr)
             return 2
+    experts = [report for report in reports if report["policy"] == "expert"]
+    rows = []
+    for report in reports:
+        same = [expert for expert in experts if filtered(report, expert) is not None]
+        rows.append(table_row(report, same[0] if same else None))
     print(markdown(rows))
     if args.json:
         write_json(args.json, {"rows": rows, "paper": PAPER_SUCCESS})

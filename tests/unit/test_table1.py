@@ -31,3 +31,25 @@ def test_the_cli_writes_rows_and_refuses_a_file_that_is_not_a_report(
     bad.write_text("{}")
     assert main([str(bad)]) == 2
     assert "bad.json" in capsys.readouterr().err
+
+
+def test_the_filtered_rate_counts_only_the_episodes_the_expert_solves() -> None:
+    expert = json.loads(REPORT.read_text())
+    learned = json.loads(json.dumps(expert))
+    learned["policy"] = "learned"
+    solved = [r for r in learned["episodes_detail"] if r["success"]]
+    unsolved = [r for r in learned["episodes_detail"] if not r["success"]]
+    assert unsolved  # the expert fails somewhere, so filtering changes the count
+    for record in solved[:10]:
+        record["success"] = False
+    for record in unsolved:
+        record["success"] = True  # successes where the expert fails do not count
+    row = table_row(learned, expert)
+    assert row["filtered"] == {
+        "episodes": len(solved),
+        "success_rate": (len(solved) - 10) / len(solved),
+    }
+    assert f"{100 * (len(solved) - 10) / len(solved):.1f} % of {len(solved)}" in markdown([row])
+    other = json.loads(json.dumps(learned))
+    other["episodes_detail"] = other["episodes_detail"][:-1]  # not the same episodes
+    assert table_row(other, expert)["filtered"] is None
