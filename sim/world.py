@@ -17,6 +17,9 @@ from sim.scene import Scene, build_scene
 from sim.vehicle_params import load_vehicle
 
 CLEARANCE_HORIZON_M = 50.0
+BOUND_SLACK_M = 0.05
+"""Bodies whose bounding boxes lie this much farther than the nearest distance found are
+not asked: their shapes cannot be nearer, so the clearance is the same as asking all."""
 TOUCHDOWN_SPEED_MPS = 0.5
 """In a commanded landing, meeting a surface below slower than this, down and sideways
 each, is a touchdown, not a collision (and so is staying on that body afterwards, as
@@ -54,9 +57,12 @@ class SimWorld:
         self.physics = Physics(load_vehicle(profile.vehicle), profile.physics_hz, gui=gui)
         client = self.physics.client
         self.obstacle_ids = build_scene(client, scene, self.physics.floor_id)
+        self._obstacle_boxes_m = np.array(
+            [_bounding_box_m(client, body_id) for body_id in self.obstacle_ids]
+        ).reshape(-1, 2, 3)
         start = np.asarray(start_m, dtype=float)
         self.physics.reset(start, start_yaw_rad, hovering=True)
-        clearance_m = self._clearance_m()
+        clearance_m = self.clearance_m()
         if clearance_m is not None and clearance_m <= 0.0:
             self.close()
             raise StartBlockedError(f"start {start.tolist()} is inside an obstacle of {scene.name}")
@@ -71,7 +77,7 @@ class SimWorld:
 
     def check(self, now_s: float, state: VehicleState) -> Outcome | None:
         """Episode check for the loop: ``collided`` after any contact; records clearance."""
-        clearance_m = self._clearance_m()
+        clearance_m = self.clearance_m()
         if clearance_m is not None:
             self.min_clearance_m = min(clearance_m, self.min_clearance_m or np.inf)
         return "collided" if self.collided else None
@@ -105,17 +111,39 @@ class SimWorld:
                 return
         self.collided = True
 
-    def _clearance_m(self) -> float | None:
+    def clearance_m(self) -> float | None:
+        """The distance from the vehicle's collision shape to the nearest obstacle (m;
+        negative in contact), None without obstacles.
+
+        Bodies are asked in the order of their bounding boxes' distance (a lower bound of
+        their shapes'), stopping where it exceeds the nearest found.
+        """
         if not self.obstacle_ids:
             return None
+        low, high = (
+            np.asarray(corner)
+            for corner in p.getAABB(self.physics.drone_id, physicsClientId=self.physics.client)
+        )
+        boxes = self._obstacle_boxes_m
+        gaps = np.maximum(np.maximum(boxes[:, 0] - high, low - boxes[:, 1]), 0.0)
+        bounds_m = np.sqrt((gaps * gaps).sum(axis=1))
         nearest_m = CLEARANCE_HORIZON_M
-        for body_id in self.obstacle_ids:
+        for index in np.argsort(bounds_m, kind="stable"):
+            if bounds_m[index] > nearest_m + BOUND_SLACK_M:
+                break
             points = p.getClosestPoints(
                 self.physics.drone_id,
-                body_id,
+                self.obstacle_ids[index],
                 distance=CLEARANCE_HORIZON_M,
                 physicsClientId=self.physics.client,
             )
             for point in points:
                 nearest_m = min(nearest_m, point[8])
         return float(nearest_m)
+
+
+def _bounding_box_m(client: int, body_id: int) -> np.ndarray:
+    """The lower and upper corners (2, 3) of a body's bounding box, every link included."""
+    links = range(-1, p.getNumJoints(body_id, physicsClientId=client))
+    boxes = np.array([p.getAABB(body_id, link, physicsClientId=client) for link in links])
+    return np.array([boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)])
