@@ -52,7 +52,8 @@ def physics_real_time_factor(seconds: float = 10.0) -> float:
 
 
 def camera_ms(frames: int = 30) -> float:
-    """Median milliseconds to render one camera frame in the ``room`` scene (256x256)."""
+    """Median milliseconds to render one camera frame in the ``room`` scene, at the sim
+    profile's resolution (``configs/sim.yaml``: the network's 128 x 128)."""
     profile = load_sim_profile()
     with SimWorld(profile, load_scene("room"), (0.0, 0.0, 1.0)) as world:
         world.camera.latest()  # warm-up
