@@ -27,11 +27,16 @@ def episode_key(record: dict[str, Any]) -> tuple[str, int, int]:
     return record["scene"], int(record["seed"]), int(record["index"])
 
 
+def episode_keys(report: dict[str, Any]) -> set[tuple[str, int, int]]:
+    """The episodes a report flew."""
+    return {episode_key(record) for record in report["episodes_detail"]}
+
+
 def filtered(report: dict[str, Any], expert: dict[str, Any]) -> dict[str, Any] | None:
     """The success over the episodes ``expert`` solves, if both flew the same episodes."""
     records = {episode_key(record): record for record in report["episodes_detail"]}
     solved = {episode_key(r) for r in expert["episodes_detail"] if r["success"]}
-    if {episode_key(r) for r in expert["episodes_detail"]} != set(records) or not solved:
+    if episode_keys(expert) != set(records) or not solved:
         return None
     successes = sum(bool(records[key]["success"]) for key in solved)
     return {"episodes": len(solved), "success_rate": successes / len(solved)}
@@ -66,8 +71,7 @@ def read_report(path: Path) -> dict[str, Any]:
     """
     report = json.loads(path.read_text())
     table_row(report)
-    for record in report["episodes_detail"]:
-        episode_key(record)
+    episode_keys(report)
     return report
 
 
@@ -119,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     experts = [report for report in reports if report["policy"] == "expert"]
     rows = []
     for report in reports:
-        same = [expert for expert in experts if filtered(report, expert) is not None]
+        same = [expert for expert in experts if episode_keys(expert) == episode_keys(report)]
         rows.append(table_row(report, same[0] if same else None))
     print(markdown(rows))
     if args.json:

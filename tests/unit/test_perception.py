@@ -269,26 +269,28 @@ def _run_training(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_an_interrupted_training_resumes_where_it_stopped(tmp_path: Path) -> None:
-    resume = tmp_path / "m.resume.pt"
-    process = subprocess.Popen(
-        [sys.executable, "-c", RESUMABLE_TRAINING, str(resume)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+def _kill_once_saved(command: list[str], state: Path, epochs: int, deadline_s: float) -> None:
+    """Run ``command`` and kill it, as a session's end would, once the state file it
+    writes after every epoch holds ``epochs`` epochs; fail if it ends or stalls first."""
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 120.0
+        deadline = time.monotonic() + deadline_s
         while time.monotonic() < deadline and process.poll() is None:
-            if resume.exists() and len(torch.load(resume, weights_only=False)["history"]) >= 3:
+            if state.exists() and len(torch.load(state, weights_only=False)["history"]) >= epochs:
                 break
             time.sleep(0.01)
         else:
-            pytest.fail("the training ended or stalled before its third epoch was saved")
-        process.kill()  # interrupted mid-training, as by a session's end
+            pytest.fail(f"the run ended or stalled before epoch {epochs} was saved in {state}")
+        process.kill()
         process.wait()
     finally:
         if process.poll() is None:
             process.kill()
+
+
+def test_an_interrupted_training_resumes_where_it_stopped(tmp_path: Path) -> None:
+    resume = tmp_path / "m.resume.pt"
+    _kill_once_saved([sys.executable, "-c", RESUMABLE_TRAINING, str(resume)], resume, 3, 120.0)
     interrupted = torch.load(resume, weights_only=False)["history"]
     stopped_after = len(interrupted)
     assert 3 <= stopped_after < 60
@@ -358,24 +360,8 @@ def test_an_interrupted_pretraining_resumes_to_the_same_encoder(tmp_path: Path) 
     views, interrupted_out = tmp_path / "views", tmp_path / "interrupted"
     views.mkdir()
     checkpoint = interrupted_out / "pretrain-last.pt"
-    process = subprocess.Popen(
-        [sys.executable, "-c", RESUMABLE_PRETRAINING, str(views), str(interrupted_out), "12"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.monotonic() + 240.0
-        while time.monotonic() < deadline and process.poll() is None:
-            if checkpoint.exists() and len(torch.load(checkpoint)["history"]) >= 2:
-                break
-            time.sleep(0.01)
-        else:
-            pytest.fail("the pretraining ended or stalled before its second epoch was saved")
-        process.kill()  # interrupted mid-pretraining, as by a session's end
-        process.wait()
-    finally:
-        if process.poll() is None:
-            process.kill()
+    command = [sys.executable, "-c", RESUMABLE_PRETRAINING, str(views), str(interrupted_out), "12"]
+    _kill_once_saved(command, checkpoint, 2, 240.0)
     stopped_after = len(torch.load(checkpoint)["history"])
     assert 2 <= stopped_after < 12
     resumed = _run_pretraining(views, interrupted_out)
