@@ -23,6 +23,20 @@ def quat_to_matrix(quat_xyzw: FloatArray) -> FloatArray:
     )
 
 
+def quat_to_rows(
+    quat_xyzw: tuple[float, float, float, float],
+) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
+    """The rotation matrix of :func:`quat_to_matrix` as rows of Python floats, for the
+    simulation's per-step code, where numpy's per-call cost would dominate."""
+    x, y, z, w = quat_xyzw
+    scale = 2.0 / (x * x + y * y + z * z + w * w)
+    return (
+        (1.0 - scale * (y * y + z * z), scale * (x * y - z * w), scale * (x * z + y * w)),
+        (scale * (x * y + z * w), 1.0 - scale * (x * x + z * z), scale * (y * z - x * w)),
+        (scale * (x * z - y * w), scale * (y * z + x * w), 1.0 - scale * (x * x + y * y)),
+    )
+
+
 def matrix_to_quat(rotation: FloatArray) -> FloatArray:
     """Unit quaternion ``(x, y, z, w)`` with ``w >= 0`` of a rotation matrix."""
     m = np.asarray(rotation, dtype=float)

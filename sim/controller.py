@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from flight.frames import quat_to_matrix, quat_to_yaw
+from flight.frames import quat_to_rows, quat_to_yaw
 from flight.types import FullStateSetpoint, VehicleState
 from sim.vehicle_params import GRAVITY_MPS2, PITCH_SIGNS, ROLL_SIGNS, YAW_SIGNS, VehicleParams
 
@@ -117,7 +117,8 @@ class GeometricController:
         if not dt_s > 0.0:
             raise ValueError(f"dt_s must be positive, got {dt_s}")
         position, velocity, acceleration, rates_d, heading = self._unpack(setpoint)
-        r = quat_to_matrix(state.quat_xyzw).tolist()
+        x, y, z, w = state.quat_xyzw.tolist()
+        r = quat_to_rows((x, y, z, w))
         body_axes: tuple[Vec, Vec, Vec] = (
             (r[0][0], r[1][0], r[2][0]),
             (r[0][1], r[1][1], r[2][1]),

@@ -85,7 +85,7 @@ def _voxelise(scene: Scene, resolution_m: float) -> OccupancyGrid:
     try:
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
         floor_id = p.createMultiBody(0.0, plane, physicsClientId=client)
-        build_scene(client, scene, floor_id)
+        build_scene(client, scene, floor_id, rigid_bodies=False)
         low, high = scene.interior_bounds()
         margin = 2 * resolution_m
         return occupancy_from_world(

@@ -146,6 +146,7 @@ class Physics:
             commands = self._controller.motor_thrusts_n(state, setpoint, self._dt_s)
             self._vehicle.apply(commands, self._dt_s)
         p.stepSimulation(physicsClientId=self._client)
+        self._vehicle.moved()
         self._steps += 1
 
     def step_for(self, duration_s: float) -> None:

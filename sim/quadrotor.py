@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 import pybullet as p
 
-from flight.frames import quat_to_matrix, yaw_to_quat
+from flight.frames import quat_to_rows, yaw_to_quat
 from flight.types import VehicleState
 from sim.vehicle_params import PITCH_SIGNS, ROLL_SIGNS, YAW_SIGNS, VehicleParams
 
@@ -63,8 +63,8 @@ class SimulatedCrazyflie:
         )
         self._motor_offset_m = params.arm_length_m / math.sqrt(2.0)
         self._motor_thrusts_n = [0.0, 0.0, 0.0, 0.0]
-        self._rotation_quat: tuple[float, ...] = ()
-        self._rotation: list[list[float]] = []
+        self._kinematics: _Kinematics | None = None
+        self._state: VehicleState | None = None
 
     @property
     def params(self) -> VehicleParams:
@@ -102,6 +102,12 @@ class SimulatedCrazyflie:
         )
         thrust_n = self._params.hover_thrust_per_motor_n if hovering else 0.0
         self._motor_thrusts_n = [thrust_n] * 4
+        self.moved()
+
+    def moved(self) -> None:
+        """Forget the pose read since the last physics step (call after every step)."""
+        self._kinematics = None
+        self._state = None
 
     def apply(self, motor_commands_n: np.ndarray | Sequence[float], dt_s: float) -> None:
         """Advance the motors by ``dt_s`` and apply their forces for the next physics step.
@@ -126,11 +132,7 @@ class SimulatedCrazyflie:
             command = min(max(float(motor_commands_n[i]), 0.0), max_n)
             thrusts[i] += alpha * (command - thrusts[i])
 
-        position, quat = p.getBasePositionAndOrientation(
-            self._body_id, physicsClientId=self._client
-        )
-        velocity, _ = p.getBaseVelocity(self._body_id, physicsClientId=self._client)
-        r = self._rotation_of(quat)
+        position, _, velocity, _, r = self._read()
         drag = self._params.drag_coeffs_n_per_mps
         v_body = [
             r[0][i] * velocity[0] + r[1][i] * velocity[1] + r[2][i] * velocity[2] for i in range(3)
@@ -163,7 +165,7 @@ class SimulatedCrazyflie:
         )
 
     def state(self, now_s: float) -> VehicleState:
-        """Ground-truth state.
+        """Ground-truth state (read once between two physics steps).
 
         Args:
             now_s: the stamp to give it (s).
@@ -171,28 +173,35 @@ class SimulatedCrazyflie:
         Returns:
             Position and velocity in the world frame, body rates in the body frame.
         """
-        position, quat = p.getBasePositionAndOrientation(
-            self._body_id, physicsClientId=self._client
-        )
-        velocity, omega_world = p.getBaseVelocity(self._body_id, physicsClientId=self._client)
-        r = self._rotation_of(quat)
-        body_rates = np.array(
-            [
+        state = self._state
+        if state is None or state.stamp_s != now_s:
+            position, quat, velocity, omega_world, r = self._read()
+            body_rates = [
                 r[0][i] * omega_world[0] + r[1][i] * omega_world[1] + r[2][i] * omega_world[2]
                 for i in range(3)
             ]
-        )
-        return VehicleState(now_s, position, velocity, quat, body_rates)
+            state = VehicleState(now_s, position, velocity, quat, body_rates)
+            self._state = state
+        return state
 
-    def _rotation_of(self, quat: tuple[float, ...]) -> list[list[float]]:
-        # apply() and state() read the same pose between two physics steps: convert once.
-        if quat != self._rotation_quat:
-            self._rotation = quat_to_matrix(np.asarray(quat)).tolist()
-            self._rotation_quat = quat
-        return self._rotation
+    def _read(self) -> _Kinematics:
+        """The body's pose and velocities from PyBullet, once between two physics steps."""
+        kinematics = self._kinematics
+        if kinematics is None:
+            client = self._client
+            position, quat = p.getBasePositionAndOrientation(self._body_id, physicsClientId=client)
+            velocity, omega = p.getBaseVelocity(self._body_id, physicsClientId=client)
+            kinematics = (position, quat, velocity, omega, quat_to_rows(quat))
+            self._kinematics = kinematics
+        return kinematics
 
 
-def _dot(row: list[float], vector: tuple[float, float, float]) -> float:
+Vec3 = tuple[float, float, float]
+_Kinematics = tuple[Vec3, tuple[float, float, float, float], Vec3, Vec3, tuple[Vec3, Vec3, Vec3]]
+"""Position, quaternion, velocity, world angular velocity and the rotation's rows."""
+
+
+def _dot(row: Vec3, vector: Vec3) -> float:
     return row[0] * vector[0] + row[1] * vector[1] + row[2] * vector[2]
 
 

@@ -751,16 +751,19 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def build_scene(client: int, scene: Scene, floor_id: int) -> list[int]:
+def build_scene(client: int, scene: Scene, floor_id: int, rigid_bodies: bool = True) -> list[int]:
     """Add the scene to a PyBullet client and give its floor the scene's look.
 
-    Each wall, the ceiling, each piece of furniture and each asset is one static body
-    (a multi-part element's parts are its links).
+    Each part of a wall, the ceiling or a piece of furniture is one static body, and so
+    is each asset. With ``rigid_bodies`` the parts are plain rigid bodies (maximal
+    coordinates), which PyBullet steps far faster than static multibodies (41 -> 12 us a
+    step in ``train_0``) but whose collision shapes it cannot report
+    (``getCollisionShapeData``); without it they are multibodies (for the voxeliser).
 
     Returns:
-        The body ids of everything built, all of which collide: walls, boxes, tables,
-        shelves, pillars, poles in file order, then the ceiling, then the assets (the
-        floor is not included).
+        The body ids of everything built, all of which collide: the parts of walls,
+        boxes, tables, shelves, pillars, poles in file order, then the ceiling, then the
+        assets (the floor is not included).
 
     Raises:
         FileNotFoundError: an asset or texture file is missing.
@@ -775,7 +778,9 @@ def build_scene(client: int, scene: Scene, floor_id: int) -> list[int]:
     slab = scene.ceiling_slab()
     if slab is not None:
         groups.append((slab,))
-    body_ids = [_create_body(client, parts, textures) for parts in groups]
+    body_ids = [
+        _create_body(client, part, textures, rigid_bodies) for parts in groups for part in parts
+    ]
     body_ids += [_load_asset(client, asset, textures) for asset in scene.assets]
     return body_ids
 
@@ -833,36 +838,23 @@ def _shapes(client: int, part: Solid) -> tuple[int, int]:
     return collision, visual
 
 
-def _create_body(client: int, parts: tuple[Solid, ...], textures: _TextureCache) -> int:
-    """One static body: the first part is its base, the others fixed links."""
-    shapes = [_shapes(client, part) for part in parts]
-    base_position, base_orientation = _pose(parts[0])
-    to_base = p.invertTransform(base_position, base_orientation)
-    link_poses = [p.multiplyTransforms(*to_base, *_pose(part)) for part in parts[1:]]
-    links = len(link_poses)
+def _create_body(client: int, part: Solid, textures: _TextureCache, rigid: bool) -> int:
+    """One static body (a plain rigid body with ``rigid``, else a multibody)."""
+    collision, visual = _shapes(client, part)
+    position, orientation = _pose(part)
     body_id = p.createMultiBody(
         baseMass=0.0,
-        baseCollisionShapeIndex=shapes[0][0],
-        baseVisualShapeIndex=shapes[0][1],
-        basePosition=base_position,
-        baseOrientation=base_orientation,
-        linkMasses=[0.0] * links,
-        linkCollisionShapeIndices=[collision for collision, _ in shapes[1:]],
-        linkVisualShapeIndices=[visual for _, visual in shapes[1:]],
-        linkPositions=[position for position, _ in link_poses],
-        linkOrientations=[orientation for _, orientation in link_poses],
-        linkInertialFramePositions=[(0.0, 0.0, 0.0)] * links,
-        linkInertialFrameOrientations=[(0.0, 0.0, 0.0, 1.0)] * links,
-        linkParentIndices=[0] * links,
-        linkJointTypes=[p.JOINT_FIXED] * links,
-        linkJointAxis=[(0.0, 0.0, 1.0)] * links,
+        baseCollisionShapeIndex=collision,
+        baseVisualShapeIndex=visual,
+        basePosition=position,
+        baseOrientation=orientation,
+        useMaximalCoordinates=rigid,
         physicsClientId=client,
     )
-    for link, part in enumerate(parts, start=-1):
-        if part.texture is not None:
-            p.changeVisualShape(
-                body_id, link, textureUniqueId=textures.id(part.texture), physicsClientId=client
-            )
+    if part.texture is not None:
+        p.changeVisualShape(
+            body_id, -1, textureUniqueId=textures.id(part.texture), physicsClientId=client
+        )
     return int(body_id)
 
 

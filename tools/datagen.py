@@ -189,8 +189,38 @@ class RecordingMixture:
         self._record(moved, rgb, self._expert.propose(moved), EXTRA_VIEW)
 
 
-def record_flight(profile: SimProfile, scene: Scene, flight: Flight, network: Policy | None) -> int:
-    """Fly one flight and write its samples; the number of samples (0 if its start is blocked)."""
+@dataclass(frozen=True)
+class FlightRecord:
+    """What one flight gives: its samples (arrays of :data:`RECORDED_DTYPES`) and its metadata.
+
+    ``samples`` is None when the flight's start was blocked (nothing is written for it)."""
+
+    flight: Flight
+    samples: dict[str, np.ndarray] | None
+    meta: dict[str, Any]
+
+    @property
+    def count(self) -> int:
+        """Samples recorded."""
+        return 0 if self.samples is None else len(self.samples["step"])
+
+    def write(self) -> int:
+        """Write the flight's file (none for a blocked start); the number of samples."""
+        if self.samples is not None:
+            path = flight_path(
+                Path(self.flight.data_dir),
+                self.flight.round_index,
+                str(self.meta["scene"]),
+                self.flight.name,
+            )
+            write_flight(path, self.samples, self.meta)
+        return self.count
+
+
+def record_flight(
+    profile: SimProfile, scene: Scene, flight: Flight, network: Policy | None
+) -> FlightRecord:
+    """Fly one flight and return its samples (none if its start is blocked)."""
     episode = flight.episode
     start, goal = episode.start_m, episode.goal_m
     yaw = episode.start_yaw_rad
@@ -205,7 +235,7 @@ def record_flight(profile: SimProfile, scene: Scene, flight: Flight, network: Po
     try:
         world = SimWorld(profile, scene, start, yaw)
     except StartBlockedError:
-        return 0
+        return FlightRecord(flight, None, {"scene": scene.name})
     with world:
         if rng.random() < flight.repaint:
             bodies = [*world.obstacle_ids, world.physics.floor_id]
@@ -228,9 +258,7 @@ def record_flight(profile: SimProfile, scene: Scene, flight: Flight, network: Po
         "seed": seed,
         "round": flight.round_index,
     }
-    path = flight_path(Path(flight.data_dir), flight.round_index, scene.name, flight.name)
-    write_flight(path, samples, meta)
-    return len(samples["step"])
+    return FlightRecord(flight, samples, meta)
 
 
 _worker: dict[str, Any] = {}
@@ -243,7 +271,7 @@ def _init_worker(config: str) -> None:
     _worker["networks"] = {}
 
 
-def _fly(flight: Flight) -> tuple[str, int]:
+def _fly(flight: Flight) -> FlightRecord:
     scenes: dict[str, Scene] = _worker["scenes"]
     name = flight.episode.scene
     if name not in scenes:
@@ -254,7 +282,7 @@ def _fly(flight: Flight) -> tuple[str, int]:
         if flight.model not in networks:
             networks[flight.model] = LearnedPolicy(load_model(Path(flight.model)))
         network = networks[flight.model]
-    return name, record_flight(_worker["profile"], scenes[name], flight, network)
+    return record_flight(_worker["profile"], scenes[name], flight, network)
 
 
 def _draw(task: tuple[str, int, int]) -> list[Episode]:
@@ -379,9 +407,10 @@ def generate(
                     for f in flights
                     if not flight_path(out, round_index, folders[f.episode.scene], f.name).exists()
                 ]
-                for scene, count in pool.imap_unordered(_fly, todo):
+                for record in pool.imap_unordered(_fly, todo):
+                    scene = record.flight.episode.scene
                     before = counts[scene]
-                    counts[scene] += count
+                    counts[scene] += record.write()
                     progress.advance(
                         max(0, min(counts[scene], target) - min(before, target)),
                         extra=f"round {round_index} batch {batch}",

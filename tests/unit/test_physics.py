@@ -37,6 +37,7 @@ def run_open_loop(physics: Physics, thrusts_n: list[float], steps: int) -> None:
     for _ in range(steps):
         physics.vehicle.apply(thrusts_n, DT_S)
         p.stepSimulation(physicsClientId=physics.client)
+        physics.vehicle.moved()
 
 
 def test_hover_thrust_holds_altitude(physics: Physics, params: VehicleParams) -> None:

@@ -73,8 +73,8 @@ def write(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:
 def test_table_top_legs_and_the_space_under_it(client: tuple[int, int]) -> None:
     c, floor = client
     table = Table((1.0, 2.0), (1.2, 0.6, 0.75), top_thickness_m=0.04, yaw_deg=90.0)
-    (body,) = build_scene(c, Scene("t", tables=(table,)), floor)
-    top, *legs = aabbs(c, body)
+    bodies = build_scene(c, Scene("t", tables=(table,)), floor)
+    top, *legs = [box for body in bodies for box in aabbs(c, body)]
     np.testing.assert_allclose(top[0], (0.7, 1.4, 0.71), atol=TOL_M)
     np.testing.assert_allclose(top[1], (1.3, 2.6, 0.75), atol=TOL_M)
     assert len(legs) == 4
@@ -83,20 +83,20 @@ def test_table_top_legs_and_the_space_under_it(client: tuple[int, int]) -> None:
     # Under the top between the legs is free; the top itself is hit from above.
     assert ray_hit(c, (0.5, 2.0, 0.4), (1.5, 2.0, 0.4))[0] == -1
     body_hit, fraction = ray_hit(c, (1.0, 2.0, 2.0), (1.0, 2.0, 0.0))
-    assert body_hit == body and 2.0 * (1 - fraction) == pytest.approx(0.75)
+    assert body_hit == bodies[0] and 2.0 * (1 - fraction) == pytest.approx(0.75)
 
 
 def test_doorway_is_a_gap_with_a_lintel(client: tuple[int, int]) -> None:
     c, floor = client
     wall = Wall((0.0, 0.0), (4.0, 0.0), 2.5, 0.1, doorways=(Doorway(1.5, 1.0, 2.0),))
     scene = Scene("t", walls=(wall,))
-    (body,) = build_scene(c, scene, floor)
+    left, lintel, right = build_scene(c, scene, floor)  # one body per part
     assert len(wall.primitives()) == 3  # left of the gap, lintel, right of the gap
     assert ray_hit(c, (1.5, -1.0, 1.0), (1.5, 1.0, 1.0))[0] == -1  # through the door centre
     assert ray_hit(c, (1.05, -1.0, 1.0), (1.05, 1.0, 1.0))[0] == -1  # just inside the jamb
-    assert ray_hit(c, (3.0, -1.0, 1.0), (3.0, 1.0, 1.0))[0] == body  # beside the door
-    assert ray_hit(c, (0.9, -1.0, 1.0), (0.9, 1.0, 1.0))[0] == body
-    assert ray_hit(c, (1.5, -1.0, 2.2), (1.5, 1.0, 2.2))[0] == body  # the lintel
+    assert ray_hit(c, (3.0, -1.0, 1.0), (3.0, 1.0, 1.0))[0] == right  # beside the door
+    assert ray_hit(c, (0.9, -1.0, 1.0), (0.9, 1.0, 1.0))[0] == left
+    assert ray_hit(c, (1.5, -1.0, 2.2), (1.5, 1.0, 2.2))[0] == lintel
     (door,) = scene.doorways()
     assert door.center_xy_m == pytest.approx((1.5, 0.0))
     assert door.normal_xy == pytest.approx((0.0, 1.0))
@@ -136,9 +136,15 @@ def test_shelf_pillar_pole_box_and_ceiling_extents(client: tuple[int, int]) -> N
         pillars=(Pillar((1.0, 1.0), 0.2, 2.6),),
         poles=(Pole((1.0, 4.0), 1.8, 0.015, arm_count=4, arm_length_m=0.25),),
     )
-    ids = build_scene(c, scene, floor)
-    assert len(ids) == 4 + 1 + 4
-    box_id, shelf_id, pillar_id, pole_id, ceiling_id = ids[4:]
+    ids = build_scene(c, scene, floor)  # one body per part: 4 walls, box, shelf 5, pillar, pole 5
+    assert len(ids) == 4 + 1 + 5 + 1 + 5 + 1
+    box_id, shelf_ids, pillar_id, pole_ids, ceiling_id = (
+        ids[4],
+        ids[5:10],
+        ids[10],
+        ids[11:16],
+        ids[16],
+    )
     assert scene.interior_bounds() == ((0.05, 0.05, 0.0), (5.95, 4.95, 2.6))
     low, high = p.getAABB(ceiling_id, physicsClientId=c)
     assert low == pytest.approx((-0.05, -0.05, 2.6)) and high == pytest.approx((6.05, 5.05, 2.7))
@@ -146,30 +152,31 @@ def test_shelf_pillar_pole_box_and_ceiling_extents(client: tuple[int, int]) -> N
     low, high = p.getAABB(box_id, physicsClientId=c)
     assert low == pytest.approx((3.8, 0.7, 0.0)) and high == pytest.approx((4.2, 1.3, 0.6))
     # The shelf: free under the slab, the slab 1.55 m up, four posts.
-    assert len(aabbs(c, shelf_id)) == 5
     body_hit, fraction = ray_hit(c, (3.0, 3.0, 0.0), (3.0, 3.0, 2.0))
-    assert body_hit == shelf_id and 2.0 * fraction == pytest.approx(1.55)
+    assert body_hit in shelf_ids and 2.0 * fraction == pytest.approx(1.55)
     assert ray_hit(c, (2.0, 3.0, 1.0), (4.0, 3.0, 1.0))[0] == -1  # between the posts
     low, high = p.getAABB(pillar_id, physicsClientId=c)
     assert low == pytest.approx((0.8, 0.8, 0.0)) and high == pytest.approx((1.2, 1.2, 2.6))
     # The pole is thin but solid, and its arms stick out at 1.65 m.
-    assert ray_hit(c, (0.5, 4.0, 1.0), (1.5, 4.0, 1.0))[0] == pole_id
-    assert ray_hit(c, (0.5, 4.005, 1.0), (1.5, 4.005, 1.0))[0] == pole_id
+    assert ray_hit(c, (0.5, 4.0, 1.0), (1.5, 4.0, 1.0))[0] == pole_ids[0]
+    assert ray_hit(c, (0.5, 4.005, 1.0), (1.5, 4.005, 1.0))[0] == pole_ids[0]
     assert ray_hit(c, (0.5, 4.05, 1.0), (1.5, 4.05, 1.0))[0] == -1
-    assert ray_hit(c, (1.2, 3.0, 1.65), (1.2, 5.0, 1.65))[0] == pole_id
+    assert ray_hit(c, (1.2, 3.0, 1.65), (1.2, 5.0, 1.65))[0] in pole_ids[1:]
     assert len(scene.obstacles()) == 4 + 1 + 1 + 5 + 1 + 5
 
 
-def test_closest_points_reach_every_part_of_a_multi_part_body(client: tuple[int, int]) -> None:
+def test_closest_points_reach_every_part_of_a_multi_part_element(client: tuple[int, int]) -> None:
     c, floor = client
-    (table,) = build_scene(c, Scene("t", tables=(Table((0.0, 0.0), (1.0, 1.0, 0.75)),)), floor)
+    parts = build_scene(c, Scene("t", tables=(Table((0.0, 0.0), (1.0, 1.0, 0.75)),)), floor)
     probe = p.createMultiBody(
         0.0,
         p.createCollisionShape(p.GEOM_SPHERE, radius=0.05, physicsClientId=c),
         basePosition=(0.7, 0.475, 0.3),
         physicsClientId=c,
     )
-    distances = [pt[8] for pt in p.getClosestPoints(probe, table, 2.0, physicsClientId=c)]
+    distances = [
+        pt[8] for part in parts for pt in p.getClosestPoints(probe, part, 2.0, physicsClientId=c)
+    ]
     assert min(distances) == pytest.approx(0.7 - 0.5 - 0.05, abs=1e-6)  # to a leg
 
 
