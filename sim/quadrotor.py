@@ -180,7 +180,9 @@ class SimulatedCrazyflie:
                 r[0][i] * omega_world[0] + r[1][i] * omega_world[1] + r[2][i] * omega_world[2]
                 for i in range(3)
             ]
-            state = VehicleState(now_s, position, velocity, quat, body_rates)
+            state = VehicleState(
+                now_s, np.array(position), np.array(velocity), np.array(quat), np.array(body_rates)
+            )
             self._state = state
         return state
 
