@@ -52,3 +52,5 @@ expert:                  # the privileged expert (planning/expert.py); REFERENCE
   sample_spread_m: 0.25
   trajectory_samples: 16
   max_path_slope_deg: null     # 44: follow paths no steeper than the view cone (planning/slope_paths.py)
+  field_coarsening: 2          # goal fields marched on a 0.1 m grid (1: the 0.05 m planning grid)
+  path_method: descent         # the path ahead down the goal field (astar: searched on the planning grid)

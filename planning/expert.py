@@ -35,7 +35,7 @@ import numpy as np
 from flight.frames import quat_to_yaw, world_to_heading, wrap_angle
 from flight.types import FlatState, Observation, Waypoint
 from planning.astar import NoPathError, astar
-from planning.fields import GoalFieldCache, ScalarField, optimal_heading_rad
+from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField, optimal_heading_rad
 from planning.minsnap import EndCondition, MotionLimits, plan_segments, segment_durations_s
 from planning.occupancy import OccupancyGrid
 from planning.polynomial import derivative_basis
@@ -43,6 +43,11 @@ from planning.slope_paths import SlopeLimitedPaths, slope_limited_paths
 from planning.view_cone import ViewCone, in_view
 
 NEAR_GOAL_M = 0.3  # within this geodesic distance the optimal heading is the goal bearing
+PATH_METHODS = ("descent", "astar")
+DESCENT_STEP_M = 0.1
+"""Step of :func:`descent_path` (a coarse field's voxel, see ``field_coarsening``)."""
+MIN_DESCENT_GRADIENT = 0.1
+"""A geodesic field's gradient is about 1 where it is defined; below this it has vanished."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +67,13 @@ class ExpertConfig:
         sample_spread_m: standard deviation of those draws per axis.
         trajectory_samples: points per candidate trajectory at which costs are taken.
         max_path_slope_deg: steepest climb or descent of the path the expert follows and
-            measures progress along (None: A* and the isotropic geodesic field).
+            measures progress along (None: the isotropic geodesic field).
+        field_coarsening: the geodesic field is marched on a grid this many times
+            coarser than the planning grid (:func:`planning.fields.coarse_geodesic_distance`;
+            1: on the planning grid itself).
+        path_method: how the path ahead is found: ``descent`` follows the geodesic
+            field's steepest descent for the longest lookahead (:func:`descent_path`),
+            ``astar`` searches the planning grid (:func:`planning.astar.astar`).
     """
 
     obstacle_weight: float = 1.0
@@ -76,6 +87,8 @@ class ExpertConfig:
     sample_spread_m: float = 0.25
     trajectory_samples: int = 16
     max_path_slope_deg: float | None = None
+    field_coarsening: int = 2
+    path_method: str = "descent"
 
     def __post_init__(self) -> None:
         if not self.lookahead_m or min(self.lookahead_m) <= 0:
@@ -90,6 +103,12 @@ class ExpertConfig:
         slope = self.max_path_slope_deg
         if slope is not None and not 0.0 < slope < 90.0:
             raise ValueError(f"max_path_slope_deg must lie in (0, 90), got {slope}")
+        if self.field_coarsening < 1:
+            raise ValueError(f"field_coarsening must be at least 1, got {self.field_coarsening}")
+        if self.path_method not in PATH_METHODS:
+            raise ValueError(
+                f"path_method must be one of {', '.join(PATH_METHODS)}, got {self.path_method!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -246,6 +265,10 @@ class ExpertPolicy:
             return paths.field, np.vstack([paths.path_from(position), goal])
         grid = self._maps.planning_grid
         field = self._maps.goal_fields.get(goal)
+        if self._config.path_method == "descent":
+            path = descent_path(field, position, goal, max(self._config.lookahead_m))
+            if path is not None:
+                return field, path
         try:
             return field, astar(grid, _free_near(grid, position), goal, heuristic=field)
         except NoPathError:
@@ -276,6 +299,38 @@ class ExpertPolicy:
         toward = targets - position
         bearing = np.arctan2(toward[:, 1], toward[:, 0])
         return np.where(field.sample(targets) > NEAR_GOAL_M, optimal, bearing)
+
+
+def descent_path(
+    field: ScalarField,
+    start_m: np.ndarray,
+    goal_m: np.ndarray,
+    length_m: float,
+    step_m: float = DESCENT_STEP_M,
+) -> np.ndarray | None:
+    """The way down a geodesic field from ``start_m``: points ``step_m`` apart along the
+    steepest descent until ``length_m`` of it, or until the goal is within a step (the
+    goal is then the last point).
+
+    None where the descent cannot start or stalls before ``length_m`` and the goal: the
+    start is cut off from the goal (``UNREACHABLE_M``), or the gradient vanishes.
+    """
+    point = np.asarray(start_m, dtype=float)
+    goal = np.asarray(goal_m, dtype=float)
+    points = [point]
+    for step in range(int(np.ceil(length_m / step_m))):
+        if float(np.linalg.norm(goal - point)) <= step_m:
+            points.append(goal)
+            return np.array(points)
+        value, gradient = field.value_and_gradient_at(point)
+        if step == 0 and value >= 0.5 * UNREACHABLE_M:
+            return None
+        norm = float(np.linalg.norm(gradient))
+        if norm < MIN_DESCENT_GRADIENT:
+            return None
+        point = point - (step_m / norm) * gradient
+        points.append(point)
+    return np.array(points)
 
 
 def _free_near(grid: OccupancyGrid, point: np.ndarray, search_m: float = 0.3) -> np.ndarray:

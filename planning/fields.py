@@ -12,6 +12,9 @@ interpolation. The expert policy scores trajectories with two of them:
 
 from __future__ import annotations
 
+import itertools
+import math
+import weakref
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -132,6 +135,25 @@ class ScalarField:
         """
         return self._interpolate(self._gradient_volume, as_points(points_m, "points_m"))
 
+    def value_and_gradient_at(self, point_m: FloatArray) -> tuple[float, FloatArray]:
+        """:meth:`sample` and :meth:`gradient` at one world point (3,), in one cheap call
+        (for walks that sample one point at a time)."""
+        sizes = self.shape
+        corner: list[int] = []
+        fraction: list[float] = []
+        for axis in range(3):
+            position = (float(point_m[axis]) - float(self.origin_m[axis])) / self.resolution_m
+            position = min(max(position, 0.0), sizes[axis] - 1.0)
+            lower = min(int(position), max(sizes[axis] - 2, 0))
+            corner.append(lower)
+            fraction.append(position - lower)
+        i, j, k = corner
+        window = (slice(i, i + 2), slice(j, j + 2), slice(k, k + 2))
+        weights = _corner_weights(fraction, self.values[window].shape)
+        value = float((weights * self.values[window]).sum())
+        gradient = np.tensordot(weights, self._gradient_volume[window], axes=3)
+        return value, gradient
+
     @cached_property
     def _gradient_volume(self) -> FloatArray:
         """(nx, ny, nz, 3) gradient at the voxel centres, computed on first use."""
@@ -159,6 +181,15 @@ class ScalarField:
             corner_values = volume[index[0], index[1], index[2]]
             result += weight.reshape(-1, *([1] * (volume.ndim - 3))) * corner_values
         return result
+
+
+def _corner_weights(fraction: list[float], shape: tuple[int, ...]) -> FloatArray:
+    """Trilinear weights of the (up to) 2 x 2 x 2 voxel centres around a point."""
+    per_axis = [
+        np.array([1.0 - f, f])[:size] if size > 1 else np.ones(1)
+        for f, size in zip(fraction, shape, strict=True)
+    ]
+    return np.einsum("i,j,k->ijk", *per_axis)
 
 
 def _masked_derivative(
@@ -237,6 +268,60 @@ def geodesic_distance(grid: OccupancyGrid, goal_m: object) -> ScalarField:
     Raises:
         ValueError: the goal lies outside the grid or in an occupied voxel.
     """
+    goal_index = _free_goal_index(grid, goal_m)
+    return _fast_march(grid, grid.index_to_world(goal_index)[0])
+
+
+def coarse_geodesic_distance(grid: OccupancyGrid, goal_m: object, factor: int = 2) -> ScalarField:
+    """:func:`geodesic_distance` marched on a grid ``factor`` times coarser (``factor**3``
+    fewer voxels: 0.75 -> 0.07 s a goal in ``train_0`` at factor 2).
+
+    A coarse voxel is occupied only where all its fine voxels are (:func:`coarsened`), so
+    every free fine voxel lies in a free coarse one and no passage closes; obstacles of
+    an inflated planning grid are thicker than two coarse voxels, so none opens. The
+    source is the centre of the goal's fine voxel (a field depends only on that voxel,
+    as :func:`geodesic_distance`'s). One layer of the occupied coarse voxels around the
+    reachable ones is given the distance through its nearest reachable neighbour and
+    made valid, so that trilinear sampling anywhere in the fine free space reads
+    distances and never ``UNREACHABLE_M``.
+
+    Raises:
+        ValueError: the goal lies outside the grid or in an occupied (fine) voxel;
+            ``factor`` is below 1.
+    """
+    if factor < 1:
+        raise ValueError(f"factor must be at least 1, got {factor}")
+    goal_index = _free_goal_index(grid, goal_m)
+    source_m = grid.index_to_world(goal_index)[0]
+    if factor == 1:
+        return _fast_march(grid, source_m)
+    return _with_border_layer(_fast_march(coarsened(grid, factor), source_m))
+
+
+_COARSENED: weakref.WeakKeyDictionary[OccupancyGrid, dict[int, OccupancyGrid]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def coarsened(grid: OccupancyGrid, factor: int) -> OccupancyGrid:
+    """The grid with ``factor``-cubed blocks of voxels as one, occupied only where every
+    voxel of its block is (blocks past the grid's far edges count the missing voxels as
+    occupied). Kept per grid, which is immutable."""
+    kept = _COARSENED.setdefault(grid, {})
+    if factor not in kept:
+        padded_shape = [-(-size // factor) * factor for size in grid.shape]
+        padded = np.ones(padded_shape, dtype=bool)
+        padded[tuple(slice(0, size) for size in grid.shape)] = grid.occupied
+        nx, ny, nz = (size // factor for size in padded_shape)
+        blocks = padded.reshape(nx, factor, ny, factor, nz, factor)
+        origin = grid.origin_m + 0.5 * (factor - 1) * grid.resolution_m
+        occupied = np.asarray(blocks.all(axis=(1, 3, 5)))
+        kept[factor] = OccupancyGrid(origin, grid.resolution_m * factor, occupied)
+    return kept[factor]
+
+
+def _free_goal_index(grid: OccupancyGrid, goal_m: object) -> np.ndarray:
+    """The index (3,) of the goal's voxel, which must be free and inside the grid."""
     goal = as_points(goal_m, "goal_m")
     if len(goal) != 1:
         raise ValueError(f"goal_m must be one point, got {len(goal)}")
@@ -248,19 +333,28 @@ def geodesic_distance(grid: OccupancyGrid, goal_m: object) -> ScalarField:
             f"goal {goal[0].tolist()} lies in occupied voxel {goal_index.tolist()} "
             "(of the inflated grid: too close to an obstacle)"
         )
+    return goal_index
+
+
+def _fast_march(grid: OccupancyGrid, source_m: np.ndarray) -> ScalarField:
+    """The geodesic distance to ``source_m`` (see :func:`geodesic_distance`)."""
     res = grid.resolution_m
     radius_m = SOURCE_RADIUS_VOXELS * res
     phi = np.full(grid.shape, 2.0 * radius_m)
+    centre = np.clip(grid.world_to_index(source_m[None])[0], 0, np.array(grid.shape) - 1)
     reach = int(np.ceil(SOURCE_RADIUS_VOXELS)) + 1
     window = tuple(
         slice(max(index - reach, 0), min(index + reach + 1, size))
-        for index, size in zip(goal_index, grid.shape, strict=True)
+        for index, size in zip(centre, grid.shape, strict=True)
     )
-    offsets = np.meshgrid(
-        *(np.arange(s.start, s.stop) - index for s, index in zip(window, goal_index, strict=True)),
+    offsets_m = np.meshgrid(
+        *(
+            grid.origin_m[axis] + res * np.arange(s.start, s.stop) - source_m[axis]
+            for axis, s in enumerate(window)
+        ),
         indexing="ij",
     )
-    phi[window] = res * np.sqrt(sum(offset.astype(float) ** 2 for offset in offsets)) - radius_m
+    phi[window] = np.sqrt(sum(offset**2 for offset in offsets_m)) - radius_m
     occupied = grid.occupied
     try:
         marched = skfmm.distance(np.ma.MaskedArray(phi, occupied), dx=res, order=FMM_ORDER)
@@ -275,6 +369,28 @@ def geodesic_distance(grid: OccupancyGrid, goal_m: object) -> ScalarField:
     distance_m[near_goal] = phi[near_goal] + radius_m
     values = np.where(reachable, distance_m, UNREACHABLE_M)
     return ScalarField(grid.origin_m, res, values, valid=reachable)
+
+
+def _with_border_layer(field: ScalarField) -> ScalarField:
+    """The field with each invalid voxel next to valid ones (26-neighbours) given the
+    smallest neighbour value plus the step to it, and made valid."""
+    assert field.valid is not None
+    values, valid = field.values, field.valid
+    padded = np.pad(np.where(valid, values, np.inf), 1, constant_values=np.inf)
+    nx, ny, nz = values.shape
+    through = np.full(values.shape, np.inf)
+    for di, dj, dk in itertools.product((-1, 0, 1), repeat=3):
+        if (di, dj, dk) != (0, 0, 0):
+            step_m = field.resolution_m * math.sqrt(di * di + dj * dj + dk * dk)
+            shifted = padded[1 + di : 1 + di + nx, 1 + dj : 1 + dj + ny, 1 + dk : 1 + dk + nz]
+            np.minimum(through, shifted + step_m, out=through)
+    border = ~valid & np.isfinite(through)
+    return ScalarField(
+        field.origin_m,
+        field.resolution_m,
+        np.where(border, through, values),
+        valid=valid | border,
+    )
 
 
 def optimal_heading_rad(field: ScalarField, points_m: object) -> FloatArray:

@@ -46,33 +46,48 @@ def setpoint_from_flat(sample: FlatState, gravity_mps2: float = GRAVITY_MPS2) ->
         ValueError: in free fall (``|a + g e3|`` below :data:`MIN_THRUST_MPS2`) or when the
             body Z axis would lie along the heading's lateral axis (90 degrees of roll).
     """
-    thrust = sample.acceleration_mps2 + np.array([0.0, 0.0, gravity_mps2])
-    thrust_mps2 = float(np.linalg.norm(thrust))
+    # Python floats: with 3-vectors, numpy's per-call cost would dominate (a setpoint a tick).
+    ax, ay, az = sample.acceleration_mps2.tolist()
+    tx, ty, tz = ax, ay, az + gravity_mps2
+    thrust_mps2 = math.sqrt(tx * tx + ty * ty + tz * tz)
     if thrust_mps2 < MIN_THRUST_MPS2:
         raise ValueError(
             f"free fall: |a + g e3| = {thrust_mps2:.3g} m/s^2 < {MIN_THRUST_MPS2} m/s^2, "
             "the attitude is undefined"
         )
-    z_b = thrust / thrust_mps2
+    z_b = (tx / thrust_mps2, ty / thrust_mps2, tz / thrust_mps2)
     cos_yaw, sin_yaw = math.cos(sample.yaw_rad), math.sin(sample.yaw_rad)
-    x_c = np.array([cos_yaw, sin_yaw, 0.0])
-    y_c = np.array([-sin_yaw, cos_yaw, 0.0])
-    x_axis = np.cross(y_c, z_b)
-    x_norm = float(np.linalg.norm(x_axis))
+    x_c = (cos_yaw, sin_yaw, 0.0)
+    y_c = (-sin_yaw, cos_yaw, 0.0)
+    x_axis = _cross(y_c, z_b)
+    x_norm = math.sqrt(_dot(x_axis, x_axis))
     if x_norm < MIN_AXIS_NORM:
         raise ValueError("the body Z axis lies along the heading's lateral axis (90 deg roll)")
-    x_b = x_axis / x_norm
-    y_b = np.cross(z_b, x_b)
-    jerk = sample.jerk_mps3
-    h_w = (jerk - (z_b @ jerk) * z_b) / thrust_mps2
-    roll_rate = -float(h_w @ y_b)
-    pitch_rate = float(h_w @ x_b)
+    x_b = (x_axis[0] / x_norm, x_axis[1] / x_norm, x_axis[2] / x_norm)
+    y_b = _cross(z_b, x_b)
+    jerk = sample.jerk_mps3.tolist()
+    along = _dot(z_b, jerk)
+    h_w = tuple((jerk[i] - along * z_b[i]) / thrust_mps2 for i in range(3))
+    roll_rate = -_dot(h_w, y_b)
+    pitch_rate = _dot(h_w, x_b)
     # y_c . y_b equals |y_c x z_b|.
-    yaw_rate = (sample.yaw_rate_radps * float(x_c @ x_b) + float(y_c @ z_b) * pitch_rate) / x_norm
+    yaw_rate = (sample.yaw_rate_radps * _dot(x_c, x_b) + _dot(y_c, z_b) * pitch_rate) / x_norm
+    rotation = np.array([x_b, y_b, z_b]).T
     return FullStateSetpoint(
         position_m=sample.position_m,
         velocity_mps=sample.velocity_mps,
         acceleration_mps2=sample.acceleration_mps2,
-        quat_xyzw=matrix_to_quat(np.column_stack([x_b, y_b, z_b])),
+        quat_xyzw=matrix_to_quat(rotation),
         body_rates_radps=np.array([roll_rate, pitch_rate, yaw_rate]),
     )
+
+
+Vec = tuple[float, ...]
+
+
+def _cross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _dot(a: Vec, b: Vec) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from enum import Enum
 
 import numpy as np
@@ -166,18 +167,20 @@ class Commander:
         self._mode = CommanderMode.IDLE
         self._setpoint = None
 
-    def active_setpoint(self, now_s: float, state: VehicleState) -> FullStateSetpoint | None:
+    def active_setpoint(
+        self, now_s: float, position_m: Sequence[float] | np.ndarray
+    ) -> FullStateSetpoint | None:
         """The setpoint the controller should track now, or None for motors off.
 
         Args:
             now_s: the current time (s).
-            state: the vehicle's state (the level hold keeps its horizontal position).
+            position_m: the vehicle's position (the level hold keeps it horizontally).
         """
         self._run_watchdog(now_s)
         if self._mode is CommanderMode.STREAMING:
             return self._setpoint
         if self._mode is CommanderMode.LEVEL_HOLD and self._setpoint is not None:
-            return self._level_hold(state, self._setpoint)
+            return self._level_hold(position_m, self._setpoint)
         if self._mode is CommanderMode.HIGH_LEVEL and self._plan is not None:
             elapsed_s = now_s - self._plan_start_s
             if self._stop_at_plan_end and elapsed_s >= self._plan.duration_s:
@@ -241,9 +244,11 @@ class Commander:
         self._mode = CommanderMode.LOCKED
         self._setpoint = None
 
-    def _level_hold(self, state: VehicleState, last: FullStateSetpoint) -> FullStateSetpoint:
+    def _level_hold(
+        self, position_m: Sequence[float] | np.ndarray, last: FullStateSetpoint
+    ) -> FullStateSetpoint:
         zero = np.zeros(3)
-        position = state.position_m.copy()
+        position = np.array(position_m, dtype=float)
         position[2] = last.position_m[2]
         return FullStateSetpoint(
             position_m=position,

@@ -9,6 +9,7 @@ dominate the simulation's step time.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -114,21 +115,46 @@ class GeometricController:
         Raises:
             ValueError: ``dt_s`` is not positive.
         """
+        x, y, z, w = state.quat_xyzw.tolist()
+        return np.array(
+            self.thrusts_from(
+                state.position_m.tolist(),
+                state.velocity_mps.tolist(),
+                quat_to_rows((x, y, z, w)),
+                state.body_rates_radps.tolist(),
+                setpoint,
+                dt_s,
+            )
+        )
+
+    def thrusts_from(
+        self,
+        position_m: Sequence[float],
+        velocity_mps: Sequence[float],
+        rotation_rows: tuple[Vec, Vec, Vec],
+        body_rates_radps: Sequence[float],
+        setpoint: FullStateSetpoint,
+        dt_s: float,
+    ) -> list[float]:
+        """:meth:`motor_thrusts_n` on the state as Python floats (the simulation's per-step
+        path): position and velocity in the world frame, the rows of the body-to-world
+        rotation, body rates in the body frame."""
         if not dt_s > 0.0:
             raise ValueError(f"dt_s must be positive, got {dt_s}")
         position, velocity, acceleration, rates_d, heading = self._unpack(setpoint)
-        x, y, z, w = state.quat_xyzw.tolist()
-        r = quat_to_rows((x, y, z, w))
+        r = rotation_rows
         body_axes: tuple[Vec, Vec, Vec] = (
             (r[0][0], r[1][0], r[2][0]),
             (r[0][1], r[1][1], r[2][1]),
             (r[0][2], r[1][2], r[2][2]),
         )
-        thrust_vector = self._thrust_vector(state, position, velocity, acceleration, dt_s)
+        thrust_vector = self._thrust_vector(
+            position_m, velocity_mps, position, velocity, acceleration, dt_s
+        )
         collective_n = self._mass_kg * _dot(thrust_vector, body_axes[2])
-        torques = self._torques(state, body_axes, thrust_vector, heading, rates_d)
+        torques = self._torques(body_rates_radps, body_axes, thrust_vector, heading, rates_d)
         targets = self._mix(collective_n, torques)
-        return np.array(self._compensate_motor_lag(targets, dt_s))
+        return self._compensate_motor_lag(targets, dt_s)
 
     def _unpack(
         self, setpoint: FullStateSetpoint
@@ -148,15 +174,14 @@ class GeometricController:
 
     def _thrust_vector(
         self,
-        state: VehicleState,
+        actual_position: Sequence[float],
+        actual_velocity: Sequence[float],
         position: list[float],
         velocity: list[float],
         acceleration: list[float],
         dt_s: float,
     ) -> Vec:
         """Desired mass-normalised thrust vector, world frame (m/s^2)."""
-        actual_position = state.position_m.tolist()
-        actual_velocity = state.velocity_mps.tolist()
         command = [0.0, 0.0, 0.0]
         for axis in range(3):
             error = position[axis] - actual_position[axis]
@@ -175,7 +200,7 @@ class GeometricController:
 
     def _torques(
         self,
-        state: VehicleState,
+        rates: Sequence[float],
         body_axes: tuple[Vec, Vec, Vec],
         thrust_vector: Vec,
         heading: Vec,
@@ -196,7 +221,6 @@ class GeometricController:
             0.5 * (m[0][2] - m[2][0]),
             0.5 * (m[1][0] - m[0][1]),
         )
-        rates = state.body_rates_radps.tolist()
         torques = [0.0, 0.0, 0.0]
         for axis in range(3):
             # (R^T Rd w_d)[axis] = sum_j m[j][axis] w_d[j]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+from functools import partial
 
 import numpy as np
 import pybullet as p
@@ -18,7 +19,7 @@ import pybullet as p
 from flight.atomic_write import atomic_write
 from flight.cache import cache_root
 from planning.expert import ExpertMaps
-from planning.fields import GoalFieldCache, ScalarField, signed_distance
+from planning.fields import GoalFieldCache, ScalarField, coarse_geodesic_distance, signed_distance
 from planning.occupancy import OccupancyGrid
 from sim.mapping import occupancy_from_world
 from sim.profile import SimProfile
@@ -47,19 +48,22 @@ def obstacle_grid(scene: Scene, resolution_m: float = MAP_RESOLUTION_M) -> Occup
 
 
 def expert_maps(
-    scene: Scene, vehicle_radius_m: float, margin_m: float
+    scene: Scene, vehicle_radius_m: float, margin_m: float, field_coarsening: int = 1
 ) -> tuple[ExpertMaps, OccupancyGrid]:
     """The expert's maps of ``scene`` and the raw obstacle grid they come from.
 
     The planning grid (A* and Fast Marching) is inflated by the vehicle's radius plus
-    ``margin_m``, so the paths the expert follows keep that clearance. Each call gets its
-    own cache of goal fields; the grids and the obstacle distance are shared (immutable).
+    ``margin_m``, so the paths the expert follows keep that clearance; its goal fields are
+    marched on a grid ``field_coarsening`` times coarser. Each call gets its own cache of
+    goal fields; the grids and the obstacle distance are shared (immutable).
     """
     raw, planning, obstacle_distance = _scene_maps(scene, vehicle_radius_m + margin_m)
     maps = ExpertMaps(
         planning_grid=planning,
         obstacle_distance=obstacle_distance,
-        goal_fields=GoalFieldCache(planning),
+        goal_fields=GoalFieldCache(
+            planning, compute=partial(coarse_geodesic_distance, factor=field_coarsening)
+        ),
         vehicle_radius_m=vehicle_radius_m,
     )
     return maps, raw
@@ -77,7 +81,8 @@ def _scene_maps(
 def profile_maps(profile: SimProfile, scene: Scene) -> tuple[ExpertMaps, OccupancyGrid]:
     """:func:`expert_maps` for the vehicle and the expert's clearance of ``profile``."""
     radius_m = load_vehicle(profile.vehicle).body_radius_m
-    return expert_maps(scene, radius_m, profile.expert.min_clearance_m)
+    expert = profile.expert
+    return expert_maps(scene, radius_m, expert.min_clearance_m, expert.field_coarsening)
 
 
 def _voxelise(scene: Scene, resolution_m: float) -> OccupancyGrid:

@@ -131,22 +131,33 @@ class Physics:
     def step(self) -> None:
         """Advance one physics step: commander -> controller -> motors -> PyBullet."""
         now_s = self.time_s
-        state = self._vehicle.state(now_s)
+        vehicle = self._vehicle
         if self.onboard is None:
-            setpoint = self._commander.active_setpoint(now_s, state)
+            kinematics = vehicle.kinematics()
+            setpoint = self._commander.active_setpoint(now_s, kinematics.position_m)
+            if setpoint is not None:
+                commands = self._controller.thrusts_from(
+                    kinematics.position_m,
+                    kinematics.velocity_mps,
+                    kinematics.rotation_rows,
+                    kinematics.body_rates_radps,
+                    setpoint,
+                    self._dt_s,
+                )
         else:
-            setpoint, state = self.onboard.control_input(now_s, state)
+            setpoint, state = self.onboard.control_input(now_s, vehicle.state(now_s))
+            if setpoint is not None:
+                commands = self._controller.motor_thrusts_n(state, setpoint, self._dt_s).tolist()
         if setpoint is None:
             if self._motors_running:
                 self._controller.reset()
                 self._motors_running = False
-            self._vehicle.apply(_MOTORS_OFF_N, self._dt_s)
+            vehicle.apply(_MOTORS_OFF_N, self._dt_s)
         else:
             self._motors_running = True
-            commands = self._controller.motor_thrusts_n(state, setpoint, self._dt_s)
-            self._vehicle.apply(commands, self._dt_s)
+            vehicle.apply(commands, self._dt_s)
         p.stepSimulation(physicsClientId=self._client)
-        self._vehicle.moved()
+        vehicle.moved()
         self._steps += 1
 
     def step_for(self, duration_s: float) -> None:

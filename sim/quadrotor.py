@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pybullet as p
@@ -63,7 +64,7 @@ class SimulatedCrazyflie:
         )
         self._motor_offset_m = params.arm_length_m / math.sqrt(2.0)
         self._motor_thrusts_n = [0.0, 0.0, 0.0, 0.0]
-        self._kinematics: _Kinematics | None = None
+        self._kinematics: Kinematics | None = None
         self._state: VehicleState | None = None
 
     @property
@@ -175,32 +176,47 @@ class SimulatedCrazyflie:
         """
         state = self._state
         if state is None or state.stamp_s != now_s:
-            position, quat, velocity, omega_world, r = self._read()
-            body_rates = [
-                r[0][i] * omega_world[0] + r[1][i] * omega_world[1] + r[2][i] * omega_world[2]
-                for i in range(3)
-            ]
+            position, quat, velocity, body_rates, _ = self._read()
             state = VehicleState(
                 now_s, np.array(position), np.array(velocity), np.array(quat), np.array(body_rates)
             )
             self._state = state
         return state
 
-    def _read(self) -> _Kinematics:
+    def kinematics(self) -> Kinematics:
+        """The body's state as Python floats (read once between two physics steps)."""
+        return self._read()
+
+    def _read(self) -> Kinematics:
         """The body's pose and velocities from PyBullet, once between two physics steps."""
         kinematics = self._kinematics
         if kinematics is None:
             client = self._client
             position, quat = p.getBasePositionAndOrientation(self._body_id, physicsClientId=client)
             velocity, omega = p.getBaseVelocity(self._body_id, physicsClientId=client)
-            kinematics = (position, quat, velocity, omega, quat_to_rows(quat))
+            r = quat_to_rows(quat)
+            body_rates = (
+                r[0][0] * omega[0] + r[1][0] * omega[1] + r[2][0] * omega[2],
+                r[0][1] * omega[0] + r[1][1] * omega[1] + r[2][1] * omega[2],
+                r[0][2] * omega[0] + r[1][2] * omega[1] + r[2][2] * omega[2],
+            )
+            kinematics = Kinematics(position, quat, velocity, body_rates, r)
             self._kinematics = kinematics
         return kinematics
 
 
 Vec3 = tuple[float, float, float]
-_Kinematics = tuple[Vec3, tuple[float, float, float, float], Vec3, Vec3, tuple[Vec3, Vec3, Vec3]]
-"""Position, quaternion, velocity, world angular velocity and the rotation's rows."""
+
+
+class Kinematics(NamedTuple):
+    """The body's state between two physics steps, as Python floats (world frame but for
+    the body rates)."""
+
+    position_m: Vec3
+    quat_xyzw: tuple[float, float, float, float]
+    velocity_mps: Vec3
+    body_rates_radps: Vec3
+    rotation_rows: tuple[Vec3, Vec3, Vec3]
 
 
 def _dot(row: Vec3, vector: Vec3) -> float:

@@ -80,6 +80,10 @@ class SimWorld:
         clearance_m = self.clearance_m()
         if clearance_m is not None:
             self.min_clearance_m = min(clearance_m, self.min_clearance_m or np.inf)
+        return self.collision(now_s, state)
+
+    def collision(self, now_s: float, state: VehicleState) -> Outcome | None:
+        """:meth:`check` without the clearance (for flights that do not report it)."""
         return "collided" if self.collided else None
 
     def close(self) -> None:

@@ -1,6 +1,10 @@
-"""``python -m tools.bench NAME [--json PATH]``: run a benchmark and report medians.
+"""``python -m tools.bench NAME [--json PATH] [--SETTING VALUE ...]``: run a benchmark and
+report medians. A benchmark's own settings (its keyword parameters) follow as flags.
 
 Benchmarks:
+    datagen: tools.datagen's samples per CPU second, this tree against ``--baseline REV``
+        (default 53eb444) or ``--current REV``, expert-flown and network-flown rounds
+        (``--samples``, ``--repeats``, ``--scenes``).
     planner: min-snap closed form (single and batched) against the stacked linear solve.
     sim: physics real-time factor with the controller in the loop, camera frame time.
     expert: one goal's Fast Marching field and slope-limited paths in the novel scene,
@@ -13,12 +17,14 @@ Benchmarks:
 from __future__ import annotations
 
 import argparse
+import inspect
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
 from flight.cli import write_json
 from tools import (
+    bench_datagen,
     bench_expert,
     bench_perception,
     bench_planner,
@@ -27,7 +33,8 @@ from tools import (
     bench_sitl,
 )
 
-BENCHMARKS: dict[str, Callable[[], dict[str, float]]] = {
+BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
+    "datagen": bench_datagen.run,
     "expert": bench_expert.run,
     "perception": bench_perception.run,
     "planner": bench_planner.run,
@@ -46,8 +53,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("name", choices=sorted(BENCHMARKS))
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the figures as JSON")
-    args = parser.parse_args(argv)
-    figures = BENCHMARKS[args.name]()
+    args, rest = parser.parse_known_args(argv)
+    run = BENCHMARKS[args.name]
+    settings = inspect.signature(run).parameters
+    options: dict[str, str] = {}
+    while rest:
+        flag, *rest = rest
+        key = flag.removeprefix("--").replace("-", "_")
+        if not flag.startswith("--") or key not in settings or not rest:
+            allowed = ", ".join(f"--{name.replace('_', '-')} VALUE" for name in settings)
+            parser.error(
+                f"{flag}: not a setting of {args.name} (its settings: {allowed or 'none'})"
+            )
+        options[key], *rest = rest
+    figures = run(**options)
     for key, value in figures.items():
         print(f"{key:40s} {value:.6g}")
     if args.json:

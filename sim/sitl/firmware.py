@@ -109,7 +109,7 @@ class SimFirmware:
             self.params["kalman.resetEstimation"] = 0
         self._supervise(now_s, truth)
         self._estimate = self.estimator.estimate(truth)
-        setpoint = self.commander.active_setpoint(now_s, self._estimate)
+        setpoint = self.commander.active_setpoint(now_s, self._estimate.position_m)
         if not self.can_fly:
             setpoint = None
         if setpoint is not None:

@@ -31,18 +31,20 @@ def state_at(position_m: np.ndarray | list[float]) -> VehicleState:
 def test_idle_until_the_first_setpoint_and_never_locks() -> None:
     commander = Commander()
     assert commander.mode is CommanderMode.IDLE
-    assert commander.active_setpoint(100.0, state_at(HOVER_M)) is None
+    assert commander.active_setpoint(100.0, state_at(HOVER_M).position_m) is None
     assert not commander.locked
 
 
 def test_streaming_then_level_hold_then_locked() -> None:
     commander = Commander()
     assert commander.set_setpoint(SETPOINT, 1.0)
-    assert commander.active_setpoint(1.0 + 0.49, state_at(HOVER_M)) is SETPOINT
+    assert commander.active_setpoint(1.0 + 0.49, state_at(HOVER_M).position_m) is SETPOINT
     assert commander.mode is CommanderMode.STREAMING
 
     drifted = state_at([0.5, 0.1, 0.8])
-    held = commander.active_setpoint(1.0 + COMMANDER_WDT_TIMEOUT_STABILIZE_S + 0.01, drifted)
+    held = commander.active_setpoint(
+        1.0 + COMMANDER_WDT_TIMEOUT_STABILIZE_S + 0.01, drifted.position_m
+    )
     assert commander.mode is CommanderMode.LEVEL_HOLD
     assert held is not None
     # Horizontal position where the vehicle is (no horizontal pull), the last z, at rest.
@@ -53,16 +55,16 @@ def test_streaming_then_level_hold_then_locked() -> None:
     assert quat_to_yaw(held.quat_xyzw) == pytest.approx(0.7)
 
     late_s = 1.0 + COMMANDER_WDT_TIMEOUT_SHUTDOWN_S + 0.01
-    assert commander.active_setpoint(late_s, drifted) is None
+    assert commander.active_setpoint(late_s, drifted.position_m) is None
     assert commander.mode is CommanderMode.LOCKED
     assert commander.locked
     assert not commander.set_setpoint(SETPOINT, late_s)
-    assert commander.active_setpoint(late_s, drifted) is None
+    assert commander.active_setpoint(late_s, drifted.position_m) is None
 
     commander.reset_lock()
     assert commander.mode is CommanderMode.IDLE
     assert commander.set_setpoint(SETPOINT, late_s + 1.0)
-    assert commander.active_setpoint(late_s + 1.0, drifted) is SETPOINT
+    assert commander.active_setpoint(late_s + 1.0, drifted.position_m) is SETPOINT
 
 
 def test_a_late_setpoint_finds_the_commander_locked() -> None:
@@ -76,10 +78,10 @@ def test_a_late_setpoint_finds_the_commander_locked() -> None:
 def test_a_fresh_setpoint_leaves_level_hold() -> None:
     commander = Commander()
     commander.set_setpoint(SETPOINT, 0.0)
-    commander.active_setpoint(1.0, state_at(HOVER_M))
+    commander.active_setpoint(1.0, state_at(HOVER_M).position_m)
     assert commander.mode is CommanderMode.LEVEL_HOLD
     assert commander.set_setpoint(SETPOINT, 1.5)
-    assert commander.active_setpoint(1.5, state_at(HOVER_M)) is SETPOINT
+    assert commander.active_setpoint(1.5, state_at(HOVER_M).position_m) is SETPOINT
 
 
 def test_stop_turns_the_motors_off_without_locking() -> None:
@@ -87,7 +89,7 @@ def test_stop_turns_the_motors_off_without_locking() -> None:
     commander.set_setpoint(SETPOINT, 0.0)
     commander.stop(0.1)
     assert commander.mode is CommanderMode.IDLE
-    assert commander.active_setpoint(10.0, state_at(HOVER_M)) is None
+    assert commander.active_setpoint(10.0, state_at(HOVER_M).position_m) is None
     assert not commander.locked
     assert commander.set_setpoint(SETPOINT, 10.0)
     assert commander.mode is CommanderMode.STREAMING
@@ -98,7 +100,7 @@ def test_emergency_stop_locks() -> None:
     commander.set_setpoint(SETPOINT, 0.0)
     commander.emergency_stop(0.1)
     assert commander.locked
-    assert commander.active_setpoint(0.1, state_at(HOVER_M)) is None
+    assert commander.active_setpoint(0.1, state_at(HOVER_M).position_m) is None
     assert not commander.set_setpoint(SETPOINT, 0.2)
 
 
@@ -159,7 +161,7 @@ def test_high_level_commands_wait_for_notify_setpoint_stop() -> None:
     assert commander.mode is CommanderMode.STREAMING
     commander.notify_setpoint_stop(0.1)
     assert commander.mode is CommanderMode.HIGH_LEVEL
-    held = commander.active_setpoint(0.5, state_at([9.0, 9.0, 9.0]))
+    held = commander.active_setpoint(0.5, state_at([9.0, 9.0, 9.0]).position_m)
     assert held is not None
     np.testing.assert_allclose(held.position_m, HOVER_M, atol=1e-9)  # holds the last setpoint
     assert quat_to_yaw(held.quat_xyzw) == pytest.approx(0.7)

@@ -7,7 +7,13 @@ import pytest
 
 from flight.frames import heading_to_world
 from flight.types import FlatState, Observation, VehicleState, Waypoint
-from planning.expert import ExpertConfig, ExpertMaps, ExpertPolicy
+from planning.expert import (
+    DESCENT_STEP_M,
+    ExpertConfig,
+    ExpertMaps,
+    ExpertPolicy,
+    descent_path,
+)
 from planning.fields import GoalFieldCache, signed_distance
 from planning.minsnap import MotionLimits
 from planning.occupancy import OccupancyGrid
@@ -167,3 +173,32 @@ def test_with_a_slope_limit_it_takes_the_ramp_instead_of_the_shaft() -> None:
         policy = ExpertPolicy(shaft, LIMITS, CONE, ExpertConfig(max_path_slope_deg=slope), seed=1)
         advance_m.append(policy.propose(observe(start, 0.0, goal)).position_m[0])
     assert advance_m[0] < 0.2 < advance_m[1]
+
+
+def test_the_descent_path_goes_round_the_wall_and_ends_at_the_goal(maps: ExpertMaps) -> None:
+    field = maps.goal_fields.get(GOAL)
+    path = descent_path(field, START, GOAL, length_m=20.0)
+    assert path is not None
+    np.testing.assert_array_equal(path[-1], GOAL)
+    assert not maps.planning_grid.is_occupied(path).any()
+    assert path[:, 1].max() > 2.5  # round the wall's open end (the wall ends at y = 2.5 m)
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert steps[:-1] == pytest.approx(DESCENT_STEP_M)
+    # A short walk stops after its length, still on the way.
+    short = descent_path(field, START, GOAL, length_m=1.3)
+    assert short is not None and len(short) == 1 + round(1.3 / DESCENT_STEP_M)
+    np.testing.assert_allclose(short, path[: len(short)])
+
+
+def test_no_descent_from_where_the_goal_cannot_be_reached(maps: ExpertMaps) -> None:
+    field = maps.goal_fields.get(GOAL)
+    inside_the_floor = np.array([1.0, 1.0, 0.0])
+    assert descent_path(field, inside_the_floor, GOAL, length_m=1.0) is None
+
+
+@pytest.mark.parametrize("method", ["descent", "astar"])
+def test_both_path_methods_lead_round_the_wall(maps: ExpertMaps, method: str) -> None:
+    policy = ExpertPolicy(maps, LIMITS, CONE, ExpertConfig(path_method=method), seed=1)
+    waypoint = policy.propose(observe(START, 0.0, GOAL))
+    target = START + heading_to_world(waypoint.position_m, 0.0)
+    assert target[1] > START[1] + 0.3  # toward the wall's open end, not straight at the wall

@@ -11,6 +11,8 @@ from planning.fields import (
     UNREACHABLE_M,
     GoalFieldCache,
     ScalarField,
+    coarse_geodesic_distance,
+    coarsened,
     geodesic_distance,
     optimal_heading_rad,
     signed_distance,
@@ -174,3 +176,52 @@ def test_goal_field_cache_computes_each_goal_voxel_once() -> None:
     assert cache.get(np.array([0.52, 2.52, 0.07])) is not second
     with pytest.raises(ValueError, match="capacity"):
         GoalFieldCache(grid, capacity=0)
+
+
+def test_one_point_value_and_gradient_equal_the_batched_ones() -> None:
+    rng = np.random.default_rng(4)
+    field = ScalarField(ORIGIN_M, RES_M, rng.random((9, 7, 5)))
+    for point in rng.uniform(-0.1, 0.6, size=(50, 3)):  # inside, and clamped outside
+        value, gradient = field.value_and_gradient_at(point)
+        assert value == pytest.approx(field.sample(point)[0])
+        np.testing.assert_allclose(gradient, field.gradient(point)[0])
+
+
+def test_coarsening_keeps_every_passage_and_every_thick_obstacle() -> None:
+    fine = _doorway_grid()
+    coarse = coarsened(fine, 2)
+    assert coarse.shape == (40, 30, 2) and coarse.resolution_m == pytest.approx(2 * RES_M)
+    np.testing.assert_allclose(coarse.origin_m, ORIGIN_M + 0.5 * RES_M)
+    # Every free fine voxel lies in a free coarse voxel (no passage closes) ...
+    free_centres = fine.index_to_world(np.argwhere(~fine.occupied))
+    assert not coarse.is_occupied(free_centres).any()
+    # ... and the 0.2 m wall, two coarse voxels thick, stays closed beside the doorway.
+    assert coarse.is_occupied(np.array([[2.0, 1.0, 0.1]]))[0]
+    assert not coarse.is_occupied(np.array([[2.0, 2.2, 0.1]]))[0]
+
+
+def test_the_coarse_field_is_the_fine_one_to_a_few_centimetres_and_never_unreachable() -> None:
+    grid = _doorway_grid()
+    goal = np.array([3.51, 0.51, 0.11])  # in the voxel centred on (3.525, 0.525, 0.125)
+    fine = geodesic_distance(grid, goal)
+    coarse = coarse_geodesic_distance(grid, goal, factor=2)
+    free = fine.valid & ~grid.occupied
+    points = grid.index_to_world(np.argwhere(free))
+    difference = np.abs(coarse.sample(points) - fine.sample(points))
+    assert np.median(difference) < 0.03 and difference.max() < 0.15
+    # Beside the doorway's jambs the fine field reads unreachable voxels, the coarse never.
+    assert coarse.sample(points).max() < 0.5 * UNREACHABLE_M
+    # A field depends only on the goal's fine voxel.
+    same_voxel = coarse_geodesic_distance(grid, goal + 0.02, factor=2)
+    np.testing.assert_array_equal(same_voxel.values, coarse.values)
+
+
+def test_a_coarse_field_of_factor_one_is_the_fine_field() -> None:
+    grid = _l_corridor_grid()
+    goal = np.array([2.7, 2.7, 0.15])
+    np.testing.assert_allclose(
+        coarse_geodesic_distance(grid, goal, factor=1).values,
+        geodesic_distance(grid, goal).values,
+    )
+    with pytest.raises(ValueError, match="factor"):
+        coarse_geodesic_distance(grid, goal, factor=0)

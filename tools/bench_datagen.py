@@ -1,0 +1,124 @@
+"""Data generation throughput: samples per CPU second, this tree against a baseline revision.
+
+The same ``python -m tools.datagen`` runs, one worker each, in this working tree and in a
+``git worktree`` of the baseline revision (made in a temporary folder, removed after),
+alternately, ``repeats`` times. Two runs per tree and repeat: a round flown by the expert
+(``--rounds 1``) and one flown by the shipped network and labelled by the expert
+(``--network``), the two kinds of flights a DAgger pipeline makes. A run's figure is its
+samples over the CPU seconds of its whole process tree (driver and worker: user plus
+system), which another load on the machine barely changes; its samples over its wall
+seconds are reported beside it. Both trees share the map cache (warmed first), so no run
+voxelises a scene.
+"""
+
+from __future__ import annotations
+
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from perception.dataset import read_manifest
+from perception.files import SHIPPED_MODEL
+from sim.maps import profile_maps
+from sim.profile import DEFAULT_PROFILE, load_sim_profile
+from sim.scene import load_scene, scene_names
+
+ROOT = Path(__file__).resolve().parents[1]
+KINDS = {"expert": ["--rounds", "1"], "network": ["--rounds", "1", "--network", str(SHIPPED_MODEL)]}
+
+
+def run(
+    baseline: str = "53eb444",
+    current: str = "",
+    samples: str = "150",
+    repeats: str = "1",
+    scenes: str = "train",
+) -> dict[str, float]:
+    """Samples per CPU second of the working tree and of ``baseline`` (medians), and ratios.
+
+    Args:
+        baseline: a git revision of this repository.
+        current: a revision to measure instead of the working tree (checked out beside it).
+        samples: samples per scene of each run.
+        repeats: runs of each kind per tree.
+        scenes: the scene set or scene flown (``tools.datagen --scenes``).
+    """
+    profile = load_sim_profile(DEFAULT_PROFILE)
+    for name in scene_names(scenes):
+        profile_maps(profile, load_scene(name))  # the map cache, shared by both trees
+    figures: dict[str, float] = {}
+    with tempfile.TemporaryDirectory(prefix="bench-datagen-") as folder:
+        trees = {"baseline": Path(folder) / "baseline", "current": ROOT}
+        revisions = {"baseline": baseline, **({"current": current} if current else {})}
+        for name, revision in revisions.items():
+            trees[name] = Path(folder) / name
+            subprocess.run(
+                ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(trees[name]), revision],
+                check=True,
+                capture_output=True,
+            )
+        try:
+            rates: dict[tuple[str, str], list[tuple[float, float]]] = {}
+            for repeat in range(int(repeats)):
+                for kind, flags in KINDS.items():
+                    for tree_name, tree in trees.items():
+                        out = Path(folder) / f"{tree_name}-{kind}-{repeat}"
+                        command = [*_datagen(scenes, samples, out), *flags]
+                        rate = _measure(command, tree, out)
+                        rates.setdefault((tree_name, kind), []).append(rate)
+            for (tree_name, kind), runs in rates.items():
+                figures[f"{tree_name}_{kind}_samples_per_cpu_s"] = statistics.median(
+                    cpu for cpu, _ in runs
+                )
+                figures[f"{tree_name}_{kind}_samples_per_wall_s"] = statistics.median(
+                    wall for _, wall in runs
+                )
+        finally:
+            for name in revisions:
+                subprocess.run(
+                    ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(trees[name])],
+                    check=False,
+                    capture_output=True,
+                )
+    for kind in KINDS:
+        figures[f"{kind}_ratio"] = (
+            figures[f"current_{kind}_samples_per_cpu_s"]
+            / figures[f"baseline_{kind}_samples_per_cpu_s"]
+        )
+    mean_ratio = statistics.geometric_mean(figures[f"{kind}_ratio"] for kind in KINDS)
+    figures["ratio_geometric_mean"] = mean_ratio
+    return figures
+
+
+def _datagen(scenes: str, samples: str, out: Path) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "tools.datagen",
+        "--scenes",
+        scenes,
+        "--samples",
+        samples,
+        "--workers",
+        "1",
+        "--seed",
+        "0",
+        "--out",
+        str(out),
+    ]
+
+
+def _measure(command: list[str], tree: Path, out: Path) -> tuple[float, float]:
+    """Run ``command`` in ``tree``: (samples per CPU second, samples per wall second)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    started_s = time.monotonic()
+    subprocess.run(command, cwd=tree, check=True, capture_output=True)
+    wall_s = time.monotonic() - started_s
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_s = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    count = sum(row["samples"] for row in read_manifest(out)["rounds"])
+    return count / cpu_s, count / wall_s
