@@ -267,7 +267,7 @@ class NavigationLoop:
                 if outcome is not None and observer is not None:
                     observer.tick(now_s, state, None)
                 if outcome is None:
-                    current = plan.sample(now_s - plan_start_s)
+                    current, current_plan = plan.sample(now_s - plan_start_s), plan
                     if verdict.action == "hold" and not holding:
                         holding = True
                         plan, plan_start_s = self._hand_over(self._brake(current)), now_s
@@ -298,7 +298,9 @@ class NavigationLoop:
                         detail = f"no waypoint after {decision_timeout_s} s"
                         events.event(now_s, "decision-timeout", detail, "warning")
                         monitor.perception(now_s, True, detail)
-                    setpoint = setpoint_from_flat(plan.sample(now_s - plan_start_s))
+                    if plan is not current_plan:  # a new plan starts now
+                        current = plan.sample(0.0)
+                    setpoint = setpoint_from_flat(current)
                     if self._plan_sink is None:
                         with pacer.stage("setpoint"):
                             self._vehicle.send_setpoint(setpoint)

@@ -139,20 +139,29 @@ class ScalarField:
         """:meth:`sample` and :meth:`gradient` at one world point (3,), in one cheap call
         (for walks that sample one point at a time)."""
         sizes = self.shape
-        corner: list[int] = []
-        fraction: list[float] = []
+        window = []
+        weights = []
         for axis in range(3):
             position = (float(point_m[axis]) - float(self.origin_m[axis])) / self.resolution_m
             position = min(max(position, 0.0), sizes[axis] - 1.0)
             lower = min(int(position), max(sizes[axis] - 2, 0))
-            corner.append(lower)
-            fraction.append(position - lower)
-        i, j, k = corner
-        window = (slice(i, i + 2), slice(j, j + 2), slice(k, k + 2))
-        weights = _corner_weights(fraction, self.values[window].shape)
-        value = float((weights * self.values[window]).sum())
-        gradient = np.tensordot(weights, self._gradient_volume[window], axes=3)
-        return value, gradient
+            fraction = position - lower
+            window.append(slice(lower, lower + 2))
+            weights.append((1.0 - fraction, fraction) if sizes[axis] > 1 else (1.0,))
+        block = self._value_and_gradient_volume[tuple(window)].tolist()
+        total = [0.0, 0.0, 0.0, 0.0]
+        for wx, plane in zip(weights[0], block, strict=True):
+            for wy, row in zip(weights[1], plane, strict=True):
+                for wz, entry in zip(weights[2], row, strict=True):
+                    weight = wx * wy * wz
+                    for index in range(4):
+                        total[index] += weight * entry[index]
+        return total[0], np.array(total[1:])
+
+    @cached_property
+    def _value_and_gradient_volume(self) -> FloatArray:
+        """(nx, ny, nz, 4): the value and the gradient at every voxel centre."""
+        return np.concatenate([self.values[..., None], self._gradient_volume], axis=-1)
 
     @cached_property
     def _gradient_volume(self) -> FloatArray:
@@ -181,15 +190,6 @@ class ScalarField:
             corner_values = volume[index[0], index[1], index[2]]
             result += weight.reshape(-1, *([1] * (volume.ndim - 3))) * corner_values
         return result
-
-
-def _corner_weights(fraction: list[float], shape: tuple[int, ...]) -> FloatArray:
-    """Trilinear weights of the (up to) 2 x 2 x 2 voxel centres around a point."""
-    per_axis = [
-        np.array([1.0 - f, f])[:size] if size > 1 else np.ones(1)
-        for f, size in zip(fraction, shape, strict=True)
-    ]
-    return np.einsum("i,j,k->ijk", *per_axis)
 
 
 def _masked_derivative(

@@ -159,6 +159,17 @@ class OccupancyGrid:
         within = distance_m <= radius_m + _DISTANCE_TOLERANCE * self.resolution_m
         return OccupancyGrid(self.origin_m, self.resolution_m, within)
 
+    def cropped(self, low_m: object, high_m: object) -> OccupancyGrid:
+        """The part of the grid from the voxel holding ``low_m`` to the one holding
+        ``high_m`` (clipped to the grid; at least one voxel per axis)."""
+        low, high = (self.world_to_index(corner)[0] for corner in (low_m, high_m))
+        sizes = np.array(self.shape)
+        first = np.clip(low, 0, sizes - 1)
+        last = np.clip(high, first, sizes - 1)
+        window = tuple(slice(a, b + 1) for a, b in zip(first, last, strict=True))
+        origin = self.origin_m + first * self.resolution_m
+        return OccupancyGrid(origin, self.resolution_m, self.occupied[window])
+
     def free_points(self) -> FloatArray:
         """World positions (M, 3) of the centres of all free voxels."""
         return self.index_to_world(np.argwhere(~self.occupied))

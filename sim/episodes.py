@@ -12,6 +12,12 @@ A* on the planning grid, with the start's Fast Marching field as its heuristic):
 
 Every episode's straight line from start to goal is blocked, so none is solved by
 flying straight. The same seed gives the same episodes.
+
+With ``coarse`` (data generation's episodes) the start's field is marched on the coarser
+grid of the expert (:func:`planning.fields.coarse_geodesic_distance`) and the path is its
+steepest descent from the goal (:func:`planning.expert.descent_path`) instead of A*: the
+same categories, decided on a smoother path, at a fraction of the cost (the evaluation's
+episodes keep A*, so its reports stay comparable).
 """
 
 from __future__ import annotations
@@ -20,12 +26,13 @@ import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
+from functools import partial
 
 import numpy as np
 
 from planning.astar import NoPathError, astar, path_length_m
-from planning.expert import ExpertMaps
-from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField
+from planning.expert import ExpertMaps, descent_path
+from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField, coarse_geodesic_distance
 from planning.occupancy import OccupancyGrid
 from sim.maps import CACHE_DIR, profile_maps
 from sim.profile import SimProfile
@@ -46,6 +53,8 @@ ATTEMPTS_PER_EPISODE = 40
 REUSE_START_PROBABILITY = 0.5
 FIELD_CACHE_STARTS = 16
 SAMPLER_VERSION = 6  # bump when sampling changes, to invalidate cached episodes
+COARSE_FACTOR = 2  # a coarse sampler's fields are marched on a grid this many times coarser
+PAIR_MARGIN_M = 2.0  # a coarse sampler marches an over or under pair's field this far round it
 
 
 @dataclass(frozen=True)
@@ -101,11 +110,14 @@ def classify(
 
 
 def draw_episodes(
-    profile: SimProfile, scenes: Sequence[str], count: int, seed: int
+    profile: SimProfile, scenes: Sequence[str], count: int, seed: int, coarse: bool = False
 ) -> list[Episode]:
-    """``count`` episodes spread evenly over ``scenes`` (names or paths), cached on disk."""
+    """``count`` episodes spread evenly over ``scenes`` (names or paths), cached on disk
+    (``coarse``: see the module's docstring)."""
     vehicle = load_vehicle(profile.vehicle)
     settings = f"{SAMPLER_VERSION}:{vehicle.body_radius_m}:{profile.expert.min_clearance_m}"
+    if coarse:
+        settings += f":coarse{COARSE_FACTOR}"
     episodes: list[Episode] = []
     for index, name in enumerate(scenes):
         share = count // len(scenes) + (1 if index < count % len(scenes) else 0)
@@ -119,7 +131,7 @@ def draw_episodes(
             drawn = [_episode_from_dict(row) for row in json.loads(path.read_text())]
         else:
             maps, raw = profile_maps(profile, scene)
-            drawn = sample_episodes(scene, maps, raw, share, scene_seed)
+            drawn = sample_episodes(scene, maps, raw, share, scene_seed, coarse)
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps([asdict(e) for e in drawn]))
         episodes += [replace(e, scene=name) for e in drawn]
@@ -127,9 +139,15 @@ def draw_episodes(
 
 
 def sample_episodes(
-    scene: Scene, maps: ExpertMaps, raw: OccupancyGrid, count: int, seed: int
+    scene: Scene,
+    maps: ExpertMaps,
+    raw: OccupancyGrid,
+    count: int,
+    seed: int,
+    coarse: bool = False,
 ) -> list[Episode]:
-    """Draw ``count`` episodes in ``scene``, cycling through the categories.
+    """Draw ``count`` episodes in ``scene``, cycling through the categories (``coarse``:
+    see the module's docstring).
 
     A category the scene cannot offer within ``ATTEMPTS_PER_EPISODE`` proposals is
     skipped for that episode (the next one is tried), so every episode has a category.
@@ -138,7 +156,7 @@ def sample_episodes(
         ValueError: the scene offers no category at all.
     """
     rng = np.random.default_rng(seed)
-    sampler = _Sampler(scene, maps, raw, rng)
+    sampler = _Sampler(scene, maps, raw, rng, coarse)
     episodes: list[Episode] = []
     while len(episodes) < count:
         found = None
@@ -177,17 +195,25 @@ class _Sampler:
     """
 
     def __init__(
-        self, scene: Scene, maps: ExpertMaps, raw: OccupancyGrid, rng: np.random.Generator
+        self,
+        scene: Scene,
+        maps: ExpertMaps,
+        raw: OccupancyGrid,
+        rng: np.random.Generator,
+        coarse: bool = False,
     ) -> None:
         self._scene = scene
         self._maps = maps
         self._raw = raw
         self._rng = rng
+        self._coarse = coarse
         self._points = _candidate_points(maps, scene)
         # Fast Marching fields of recent starts, and the starts that gave an episode of
         # each category: reusing them with new goals saves most of the fields.
         self._fields: GoalFieldCache[ScalarField] = GoalFieldCache(
-            maps.planning_grid, capacity=FIELD_CACHE_STARTS
+            maps.planning_grid,
+            capacity=FIELD_CACHE_STARTS,
+            compute=partial(coarse_geodesic_distance, factor=COARSE_FACTOR if coarse else 1),
         )
         self._fertile: dict[str, list[np.ndarray]] = {c: [] for c in CATEGORIES}
         corridors = [room for room in scene.rooms if room.kind == "corridor"]
@@ -228,11 +254,8 @@ class _Sampler:
             pair = self._straddle(np.asarray(low), np.asarray(high), z_low, z_high)
             if pair is None:
                 return None
-            try:
-                path = astar(self._maps.planning_grid, *pair)
-            except NoPathError:
-                return None
-            return self._labelled(target, path)
+            path = self._path(*pair)
+            return None if path is None else self._labelled(target, path)
         fertile = self._fertile[target]
         if fertile and self._rng.random() < REUSE_START_PROBABILITY:
             start = fertile[self._rng.integers(len(fertile))]
@@ -260,16 +283,44 @@ class _Sampler:
         field = self._fields.get(start)
         goals = goals[field.sample(goals) < UNREACHABLE_M / 2]
         for goal in goals:
-            try:
-                # From the goal down the start's field: A* with an exact heuristic.
-                path = astar(self._maps.planning_grid, goal, start, heuristic=field)[::-1]
-            except NoPathError:
+            path = self._path(start, goal, field)
+            if path is None:
                 continue
             found = self._labelled(target, path)
             if found is not None:
                 self._fertile[target].append(start)
                 return found
         return None
+
+    def _path(
+        self, start: np.ndarray, goal: np.ndarray, start_field: ScalarField | None = None
+    ) -> np.ndarray | None:
+        """The geodesic path from ``start`` to ``goal`` (None: there is none): A* from the
+        goal down the start's field as its heuristic (without a field, A* from the start
+        with the octile distance), or with ``coarse`` the steepest descent of the start's
+        coarse field from the goal (without a field, one marched within
+        ``PAIR_MARGIN_M`` of the pair)."""
+        grid = self._maps.planning_grid
+        if not self._coarse:
+            try:
+                if start_field is None:
+                    return astar(grid, start, goal)
+                return astar(grid, goal, start, heuristic=start_field)[::-1]
+            except NoPathError:
+                return None
+        if grid.is_occupied(np.array([start, goal])).any():
+            return None
+        if start_field is None:  # a short pair: its field in a box around it
+            low, high = np.minimum(start, goal), np.maximum(start, goal)
+            nearby = grid.cropped(low - PAIR_MARGIN_M, high + PAIR_MARGIN_M)
+            field = coarse_geodesic_distance(nearby, start, factor=COARSE_FACTOR)
+        else:
+            field = start_field
+        reach_m = float(field.sample(goal)[0])
+        if reach_m >= UNREACHABLE_M / 2:
+            return None
+        path = descent_path(field, goal, start, 2.0 * reach_m + 1.0, grid.resolution_m)
+        return None if path is None else path[::-1]
 
     def _straddle(
         self, low: np.ndarray, high: np.ndarray, z_low: float, z_high: float

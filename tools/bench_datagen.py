@@ -13,6 +13,7 @@ voxelises a scene.
 
 from __future__ import annotations
 
+import os
 import resource
 import statistics
 import subprocess
@@ -23,11 +24,13 @@ from pathlib import Path
 
 from perception.dataset import read_manifest
 from perception.files import SHIPPED_MODEL
+from sim.maps import CACHE_DIR as MAPS_DIR
 from sim.maps import profile_maps
 from sim.profile import DEFAULT_PROFILE, load_sim_profile
 from sim.scene import load_scene, scene_names
 
 ROOT = Path(__file__).resolve().parents[1]
+TEXTURES_DIR = MAPS_DIR.parent / "textures"
 KINDS = {"expert": ["--rounds", "1"], "network": ["--rounds", "1", "--network", str(SHIPPED_MODEL)]}
 
 
@@ -114,9 +117,16 @@ def _datagen(scenes: str, samples: str, out: Path) -> list[str]:
 
 def _measure(command: list[str], tree: Path, out: Path) -> tuple[float, float]:
     """Run ``command`` in ``tree``: (samples per CPU second, samples per wall second)."""
+    cache = out.with_name(out.name + "-cache")
+    (cache / "maps").mkdir(parents=True)
+    for map_file in MAPS_DIR.glob("*.npz"):
+        (cache / "maps" / map_file.name).symlink_to(map_file)
+    if TEXTURES_DIR.is_dir():
+        (cache / "textures").symlink_to(TEXTURES_DIR)
+    environment = {**os.environ, "CF_NAV_CACHE": str(cache)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started_s = time.monotonic()
-    subprocess.run(command, cwd=tree, check=True, capture_output=True)
+    subprocess.run(command, cwd=tree, env=environment, check=True, capture_output=True)
     wall_s = time.monotonic() - started_s
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu_s = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)

@@ -89,6 +89,20 @@ def test_every_category_is_drawn_and_holds_for_the_geometry(drawn: list[Episode]
             assert scene.room_of(start) != scene.room_of(goal)
 
 
+def test_the_coarse_sampler_draws_every_category_on_its_descent_paths() -> None:
+    scene = load_scene(SCENE)
+    maps, raw = profile_maps(load_sim_profile(), scene)
+    coarse = sample_episodes(scene, maps, raw, 8, seed=3, coarse=True)
+    assert Counter(e.category for e in coarse) == dict.fromkeys(CATEGORIES, 2)
+    assert sample_episodes(scene, maps, raw, 8, seed=3, coarse=True) == coarse
+    for episode in coarse:
+        start, goal = np.array(episode.start_m), np.array(episode.goal_m)
+        assert not maps.planning_grid.is_occupied(np.array([start, goal])).any()
+        # The geodesic length against the exact field's, to a few percent.
+        exact_m = geodesic_distance(maps.planning_grid, start).sample(goal)[0]
+        assert episode.geodesic_m == pytest.approx(exact_m, rel=0.1)
+
+
 @pytest.mark.parametrize("category", CATEGORIES)
 def test_the_expert_flies_each_category(drawn: list[Episode], category: str) -> None:
     episode = next(e for e in drawn if e.category == category)

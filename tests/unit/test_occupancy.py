@@ -117,3 +117,14 @@ def test_invalid_grids_are_rejected(
 def test_points_must_be_n_by_3() -> None:
     with pytest.raises(ValueError, match=r"\(N, 3\)"):
         _grid().is_occupied(np.zeros((4, 2)))
+
+
+def test_a_cropped_grid_keeps_its_voxels_where_they_were() -> None:
+    rng = np.random.default_rng(2)
+    grid = OccupancyGrid(np.array([0.05, 0.05, 0.05]), 0.1, rng.random((20, 10, 5)) < 0.3)
+    part = grid.cropped([0.42, 0.22, -1.0], [1.22, 0.62, 9.0])
+    assert part.shape == (9, 5, 5)  # x 0.4..1.3 and y 0.2..0.7 hold the corners; z clipped
+    centres = part.index_to_world(np.argwhere(np.ones(part.shape, dtype=bool)))
+    np.testing.assert_array_equal(part.is_occupied(centres), grid.is_occupied(centres))
+    far = grid.cropped([50.0, 50.0, 50.0], [60.0, 60.0, 60.0])
+    assert far.shape == (1, 1, 1)  # clipped to the grid's last voxel
