@@ -29,7 +29,10 @@ class SceneRepainter:
     """Repaints the visual parts of bodies with random recoloured textures.
 
     A pool of ``POOL_TEXTURES`` textures is loaded into the client once; each
-    :meth:`repaint` gives every part a texture from the pool and a tint.
+    :meth:`repaint` gives every part a texture from the pool and a tint (so a repaint
+    does not depend on the look before it). ``loaded`` maps texture files to the ids of
+    textures already loaded into the client; files loaded here are added to it, so a
+    client kept between flights loads each file once.
     """
 
     def __init__(
@@ -38,6 +41,7 @@ class SceneRepainter:
         body_ids: Sequence[int],
         rng: np.random.Generator,
         kinds: Sequence[str] = TRAIN_KINDS,
+        loaded: dict[str, int] | None = None,
     ) -> None:
         """Raises ValueError when ``kinds`` is empty or holds a kind not in ``REPAINT_KINDS``."""
         refused = [kind for kind in kinds if kind not in REPAINT_KINDS]
@@ -50,12 +54,13 @@ class SceneRepainter:
         self._rng = rng
         pool = rng.choice(list(kinds), POOL_TEXTURES)
         seeds = rng.integers(0, SEEDS_PER_KIND, POOL_TEXTURES)
-        self._textures = [
-            p.loadTexture(
-                str(recoloured_texture_file(str(kind), int(seed))), physicsClientId=client
-            )
-            for kind, seed in zip(pool, seeds, strict=True)
-        ]
+        loaded = {} if loaded is None else loaded
+        self._textures = []
+        for kind, seed in zip(pool, seeds, strict=True):
+            path = str(recoloured_texture_file(str(kind), int(seed)))
+            if path not in loaded:
+                loaded[path] = p.loadTexture(path, physicsClientId=client)
+            self._textures.append(loaded[path])
         self._parts = [
             (body, int(shape[1]))
             for body in body_ids

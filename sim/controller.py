@@ -98,6 +98,7 @@ class GeometricController:
         """Clear the position integral and the motor prediction (call when motors stop)."""
         self._integral = [0.0, 0.0, 0.0]
         self._predicted_thrusts_n = None
+        self._setpoint = None
 
     def motor_thrusts_n(
         self, state: VehicleState, setpoint: FullStateSetpoint, dt_s: float

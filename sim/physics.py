@@ -128,6 +128,13 @@ class Physics:
         self._controller.reset()
         self._motors_running = False
 
+    def restart(self, position_m: np.ndarray | Sequence[float], yaw_rad: float = 0.0) -> None:
+        """Begin anew as a world just built: time back at zero, a new commander, the
+        controller reset and the vehicle hovering at rest at ``position_m``."""
+        self._steps = 0
+        self._commander = Commander()
+        self.reset(position_m, yaw_rad, hovering=True)
+
     def step(self) -> None:
         """Advance one physics step: commander -> controller -> motors -> PyBullet."""
         now_s = self.time_s

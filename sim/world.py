@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Sequence
 
 import numpy as np
@@ -41,7 +42,8 @@ class SimWorld:
     Clearance is the distance from the vehicle's collision shape to the nearest wall or
     box, sampled at every loop tick. With
     ``real_time`` the flight keeps pace with the wall clock (as on hardware); with ``gui``
-    the PyBullet window opens and the flight plays in real time.
+    the PyBullet window opens and the flight plays in real time. :meth:`restart` begins
+    another flight in the same world.
     """
 
     def __init__(
@@ -55,25 +57,46 @@ class SimWorld:
     ) -> None:
         self.scene = scene
         self.physics = Physics(load_vehicle(profile.vehicle), profile.physics_hz, gui=gui)
+        self._profile = profile
+        self._real_time = gui or real_time
         client = self.physics.client
         self.obstacle_ids = build_scene(client, scene, self.physics.floor_id)
         self._obstacle_boxes_m = np.array(
             [_bounding_box_m(client, body_id) for body_id in self.obstacle_ids]
         ).reshape(-1, 2, 3)
+        self.textures: dict[str, int] = {}
+        """Texture files loaded into the client, with their ids (see sim.appearance)."""
+        try:
+            self.restart(start_m, start_yaw_rad)
+        except StartBlockedError:
+            self.close()
+            raise
+
+    def restart(self, start_m: Sequence[float], start_yaw_rad: float = 0.0) -> None:
+        """Begin a new flight in this world, as in one just built: time at zero, the
+        vehicle hovering at ``start_m``, no collision or clearance recorded (the scene's
+        look stays as it is).
+
+        Raises:
+            StartBlockedError: ``start_m`` is inside or touching an obstacle.
+        """
         start = np.asarray(start_m, dtype=float)
-        self.physics.reset(start, start_yaw_rad, hovering=True)
+        self.physics.restart(start, start_yaw_rad)
         clearance_m = self.clearance_m()
         if clearance_m is not None and clearance_m <= 0.0:
-            self.close()
-            raise StartBlockedError(f"start {start.tolist()} is inside an obstacle of {scene.name}")
+            raise StartBlockedError(
+                f"start {start.tolist()} is inside an obstacle of {self.scene.name}"
+            )
         self.physics.commander.set_setpoint(FullStateSetpoint.hover(start, start_yaw_rad), 0.0)
         self.collided = False
         self._landed_on: set[int] = set()
         self.min_clearance_m: float | None = clearance_m
-        self.clock = LockstepClock(self.physics, self._detect_collision, real_time=gui or real_time)
+        self.clock = LockstepClock(self.physics, self._detect_collision, real_time=self._real_time)
         self.vehicle = SimVehicle(self.physics, armed=True)
         self.pose_source = SimPoseSource(self.physics)
-        self.camera = SimCamera(client, profile.camera, self.pose_source.latest, self.clock.now_s)
+        self.camera = SimCamera(
+            self.physics.client, self._profile.camera, self.pose_source.latest, self.clock.now_s
+        )
 
     def check(self, now_s: float, state: VehicleState) -> Outcome | None:
         """Episode check for the loop: ``collided`` after any contact; records clearance."""
@@ -151,3 +174,45 @@ def _bounding_box_m(client: int, body_id: int) -> np.ndarray:
     links = range(-1, p.getNumJoints(body_id, physicsClientId=client))
     boxes = np.array([p.getAABB(body_id, link, physicsClientId=client) for link in links])
     return np.array([boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)])
+
+
+class WorldPool:
+    """Built worlds kept between flights: building one (its client, scene bodies and
+    textures) costs a tenth of a second or more, restarting one (:meth:`SimWorld.restart`)
+    next to nothing, and a restarted world flies as a new one.
+
+    Worlds are kept per scene and per look, a name the caller gives (a world repainted
+    for one flight is never handed out for a flight in the scene's own look); beyond
+    ``capacity`` the least recently used is closed.
+    """
+
+    def __init__(self, profile: SimProfile, capacity: int = 4) -> None:
+        self._profile = profile
+        self._capacity = capacity
+        self._worlds: OrderedDict[tuple[Scene, str], SimWorld] = OrderedDict()
+
+    def world(
+        self, scene: Scene, look: str, start_m: Sequence[float], start_yaw_rad: float
+    ) -> SimWorld:
+        """A world of ``scene`` in ``look``, its vehicle hovering at ``start_m``.
+
+        Raises:
+            StartBlockedError: ``start_m`` is inside or touching an obstacle.
+        """
+        key = (scene, look)
+        world = self._worlds.pop(key, None)
+        if world is None:
+            world = SimWorld(self._profile, scene, start_m, start_yaw_rad)
+        else:
+            self._worlds[key] = world
+            world.restart(start_m, start_yaw_rad)
+        self._worlds[key] = world
+        while len(self._worlds) > self._capacity:
+            _, oldest = self._worlds.popitem(last=False)
+            oldest.close()
+        return world
+
+    def close(self) -> None:
+        """Close every world kept."""
+        while self._worlds:
+            self._worlds.popitem()[1].close()

@@ -4,7 +4,7 @@ report medians. A benchmark's own settings (its keyword parameters) follow as fl
 Benchmarks:
     datagen: tools.datagen's samples per CPU second, this tree against ``--baseline REV``
         (default 53eb444) or ``--current REV``, expert-flown and network-flown rounds
-        (``--samples``, ``--repeats``, ``--scenes``).
+        (``--samples``, ``--repeats``, ``--scenes``: default 1000 in train_0).
     planner: min-snap closed form (single and batched) against the stacked linear solve.
     sim: physics real-time factor with the controller in the loop, camera frame time.
     expert: one goal's Fast Marching field and slope-limited paths in the novel scene,
@@ -12,6 +12,7 @@ Benchmarks:
     perception: the learned policy's step, its encoder and decoder, the paper's ResNet-50 encoder.
     recorder: the flight loop's tick latency with and without a flight log, same flights.
     sitl: the sim.sitl stand-ins through cflib, motioncapture and CPX (connect, log, rates).
+    ray: seconds per 100 cheap flights with --ray local against the local pool, same flights.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from tools import (
     bench_expert,
     bench_perception,
     bench_planner,
+    bench_ray,
     bench_recorder,
     bench_sim,
     bench_sitl,
@@ -38,6 +40,7 @@ BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
     "expert": bench_expert.run,
     "perception": bench_perception.run,
     "planner": bench_planner.run,
+    "ray": bench_ray.ray_overhead,
     "recorder": bench_recorder.run,
     "sim": bench_sim.run,
     "sitl": bench_sitl.run,

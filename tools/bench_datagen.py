@@ -37,16 +37,17 @@ KINDS = {"expert": ["--rounds", "1"], "network": ["--rounds", "1", "--network", 
 def run(
     baseline: str = "53eb444",
     current: str = "",
-    samples: str = "150",
+    samples: str = "1000",
     repeats: str = "1",
-    scenes: str = "train",
+    scenes: str = "train_0",
 ) -> dict[str, float]:
     """Samples per CPU second of the working tree and of ``baseline`` (medians), and ratios.
 
     Args:
         baseline: a git revision of this repository.
         current: a revision to measure instead of the working tree (checked out beside it).
-        samples: samples per scene of each run.
+        samples: samples per scene of each run (a run flies whole batches of 25 episodes,
+            each both ways: some 1,500 samples).
         repeats: runs of each kind per tree.
         scenes: the scene set or scene flown (``tools.datagen --scenes``).
     """
