@@ -21,7 +21,6 @@ refused.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import sys
 import time
 from collections.abc import Callable
@@ -38,6 +37,7 @@ from flight.types import Pose
 from perception.encoders import DEFAULT_ENCODER, CompactEncoder, Encoder, to_input
 from perception.normals import normals_from_depth
 from perception.train import write_losses
+from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
 from tools.progress import ProgressBar
 
 NORMALS_SIZE_PX = 32
@@ -188,38 +188,55 @@ def normals_loss(
 
 
 def render_chunks(
-    out: Path, scenes: list[str], views: int, seed: int, workers: int, repaint: float
+    out: Path,
+    scenes: list[str],
+    views: int,
+    seed: int,
+    workers: int,
+    repaint: float,
+    ray_address: str | None = None,
 ) -> list[Path]:
     """Render (or find) ``views`` views per scene in chunks; the chunk files.
 
     A chunk is repainted (every view in a random look) with probability ``repaint``.
+    Chunks are rendered on a local pool of ``workers`` processes, or on Ray at
+    ``ray_address`` (:mod:`sim.batch`), and come back here to be written.
     """
+    from sim.scene import load_scene
+
     tasks = []
     rng = np.random.default_rng(seed)
     for scene_index, scene in enumerate(scenes):
+        name = load_scene(scene).name  # a YAML path too: the file stays under OUT/views
         for chunk in range(-(-views // CHUNK_VIEWS)):
             count = min(CHUNK_VIEWS, views - chunk * CHUNK_VIEWS)
             repainted = bool(rng.random() < repaint)
             look = "-repainted" if repainted else ""
-            path = out / "views" / f"{scene}-seed{seed}-{chunk:03d}-{count}views{look}.npz"
+            path = out / "views" / f"{name}-seed{seed}-{chunk:03d}-{count}views{look}.npz"
             chunk_seed = seed * 100_003 + scene_index * 1009 + chunk
             tasks.append((path, scene, count, chunk_seed, repainted))
     todo = [task for task in tasks if not task[0].exists()]
     bar = ProgressBar("views", len(tasks), done=len(tasks) - len(todo))
-    with multiprocessing.get_context("spawn").Pool(workers) as pool:
-        for _ in pool.imap_unordered(_render_chunk, todo):
+    with Batch(workers, ray_address=ray_address) as pool:
+        for path, rendered in pool.imap_unordered(_render_chunk, todo):
+            with atomic_write(path) as partial:
+                np.savez_compressed(
+                    partial,
+                    image=rendered["image"],
+                    normals=rendered["normals"],
+                    valid=rendered["valid"],
+                )
             bar.advance()
     bar.close()
     return [task[0] for task in tasks]
 
 
-def _render_chunk(task: tuple[Path, str, int, int, bool]) -> None:
+def _render_chunk(
+    task: tuple[Path, str, int, int, bool],
+) -> tuple[Path, dict[str, np.ndarray]]:
+    """A chunk's file and its views (:func:`render_views`)."""
     path, scene, count, seed, repainted = task
-    views = render_views(scene, count, seed, repainted)
-    with atomic_write(path) as partial:
-        np.savez_compressed(
-            partial, image=views["image"], normals=views["normals"], valid=views["valid"]
-        )
+    return path, render_views(scene, count, seed, repainted)
 
 
 def load_views(files: list[Path]) -> tuple[np.ndarray, torch.Tensor, torch.Tensor]:
@@ -372,14 +389,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=at_least(1), default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/pretrain"), help="work folder")
     parser.add_argument("--encoder-out", type=Path, default=DEFAULT_ENCODER)
+    add_ray_argument(parser)
     args = parser.parse_args(argv)
     try:
+        if args.ray is not None:
+            require_ray()
         scenes = [name for token in args.scenes for name in scene_names(token)]
-    except ValueError as error:
+    except (RayMissingError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     started_s = time.monotonic()
-    files = render_chunks(args.out, scenes, args.views, args.seed, args.workers, args.repaint)
+    files = render_chunks(
+        args.out, scenes, args.views, args.seed, args.workers, args.repaint, args.ray
+    )
     rendered_s = time.monotonic() - started_s
     try:
         encoder, history = pretrain(files, args.out, args.epochs, args.seed)

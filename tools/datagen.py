@@ -29,8 +29,8 @@ arguments (finished flights are kept, the rest are flown again).
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -64,6 +64,7 @@ from perception.policy import LearnedPolicy, use_threads
 from perception.train import train_model
 from planning.expert import ExpertPolicy
 from sim.appearance import REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
+from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
 from sim.camera import SimCamera
 from sim.episode import with_time_limit
 from sim.episodes import Episode, draw_episodes
@@ -264,11 +265,18 @@ def record_flight(
 _worker: dict[str, Any] = {}
 
 
-def _init_worker(config: str) -> None:
+def _init_worker(config: str, models: dict[str, bytes]) -> None:
+    """A worker's profile and networks (each model file's bytes, keyed by its path: the
+    driver ships them, so the workers need not see its files)."""
     use_threads(1)
     _worker["profile"] = load_sim_profile(config)
     _worker["scenes"] = {}
     _worker["networks"] = {}
+    with tempfile.TemporaryDirectory() as folder:
+        for index, (path, data) in enumerate(models.items()):
+            copy = Path(folder) / f"model-{index}.pt"
+            copy.write_bytes(data)
+            _worker["networks"][path] = LearnedPolicy(load_model(copy))
 
 
 def _fly(flight: Flight) -> FlightRecord:
@@ -276,12 +284,7 @@ def _fly(flight: Flight) -> FlightRecord:
     name = flight.episode.scene
     if name not in scenes:
         scenes[name] = load_scene(name)
-    network = None
-    if flight.model is not None:
-        networks: dict[str, Policy] = _worker["networks"]
-        if flight.model not in networks:
-            networks[flight.model] = LearnedPolicy(load_model(Path(flight.model)))
-        network = networks[flight.model]
+    network = None if flight.model is None else _worker["networks"][flight.model]
     return record_flight(_worker["profile"], scenes[name], flight, network)
 
 
@@ -312,6 +315,7 @@ def generate(
     network: Path | None = None,
     repaint_kinds: tuple[str, ...] = TRAIN_KINDS,
     network_alpha: float = 0.0,
+    ray_address: str | None = None,
 ) -> dict[str, Any]:
     """Generate (or resume) the data and the per-round models; the manifest.
 
@@ -321,7 +325,9 @@ def generate(
     ``on_policy_rounds`` rounds flown by the network alone follow the ``rounds`` of the
     decay; it may grow between runs.
     With ``network`` every round is flown by that model, mixed with the expert at
-    ``network_alpha`` (0: the model alone), and none is trained.
+    ``network_alpha`` (0: the model alone), and none is trained. Flights run on a local
+    pool of ``workers`` processes, or on Ray at ``ray_address`` (:mod:`sim.batch`); the
+    model a round flies is shipped to the workers, and every file is written here.
 
     Raises:
         ValueError: ``out`` holds data made with other settings.
@@ -365,19 +371,18 @@ def generate(
     target = -(-samples_per_scene // rounds)
     folders = {scene: load_scene(scene).name for scene in scenes}  # names, or paths to YAML
     progress = ProgressBar("samples", target * total_rounds * len(scenes))
-    with multiprocessing.get_context("spawn").Pool(
-        workers, initializer=_init_worker, initargs=(str(config),)
-    ) as pool:
-        for round_index in range(total_rounds):
-            model = out / "models" / f"round_{round_index - 1}.pt" if round_index else network
-            round_alpha = network_alpha if network is not None else alpha(round_index, rounds)
-            counts = {
-                scene: count_samples(
-                    sorted((out / f"round_{round_index}" / folders[scene]).glob("*.npz"))
-                )
-                for scene in scenes
-            }
-            progress.advance(sum(min(c, target) for c in counts.values()))
+    for round_index in range(total_rounds):
+        model = out / "models" / f"round_{round_index - 1}.pt" if round_index else network
+        round_alpha = network_alpha if network is not None else alpha(round_index, rounds)
+        counts = {
+            scene: count_samples(
+                sorted((out / f"round_{round_index}" / folders[scene]).glob("*.npz"))
+            )
+            for scene in scenes
+        }
+        progress.advance(sum(min(c, target) for c in counts.values()))
+        models = {} if model is None else {str(model): model.read_bytes()}
+        with Batch(workers, _init_worker, (str(config), models), ray_address) as pool:
             batch = 0
             while any(counts[scene] < target for scene in scenes):
                 lacking = [scene for scene in scenes if counts[scene] < target]
@@ -416,18 +421,18 @@ def generate(
                         extra=f"round {round_index} batch {batch}",
                     )
                 batch += 1
-            files = sorted((out / f"round_{round_index}").glob("*/*.npz"))
-            summary = _round_summary(round_index, round_alpha, files)
-            if network is None:
-                model_path = out / "models" / f"round_{round_index}.pt"
-                if not model_path.exists():
-                    train_model(out, model_path, encoder, epochs, seed, colour_copies=0)
-                summary["model"] = str(model_path)
-            else:
-                summary["model"] = str(network)
-            manifest["rounds"].append(summary)
-            manifest["generation_s"] = round(previous_s + time.monotonic() - started_s, 1)
-            write_manifest(out, manifest)
+        files = sorted((out / f"round_{round_index}").glob("*/*.npz"))
+        summary = _round_summary(round_index, round_alpha, files)
+        if network is None:
+            model_path = out / "models" / f"round_{round_index}.pt"
+            if not model_path.exists():
+                train_model(out, model_path, encoder, epochs, seed, colour_copies=0)
+            summary["model"] = str(model_path)
+        else:
+            summary["model"] = str(network)
+        manifest["rounds"].append(summary)
+        manifest["generation_s"] = round(previous_s + time.monotonic() - started_s, 1)
+        write_manifest(out, manifest)
     progress.close()
     return manifest
 
@@ -512,12 +517,19 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         f"allowed: {', '.join(REPAINT_KINDS)})",
     )
     parser.add_argument("--config", type=Path, default=DEFAULT_PROFILE)
+    add_ray_argument(parser)
     return parser.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Generate the data; exit 2 on bad input."""
     args = parse_args(argv)
+    if args.ray is not None:
+        try:
+            require_ray()
+        except RayMissingError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
     if args.network is not None and not args.network.is_file():
         print(f"error: --network {args.network}: no such model file", file=sys.stderr)
         return 2
@@ -544,6 +556,7 @@ def main(argv: list[str] | None = None) -> int:
             args.network,
             tuple(args.repaint_kinds),
             args.network_alpha,
+            args.ray,
         )
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

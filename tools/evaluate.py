@@ -1,11 +1,11 @@
 """``python -m tools.evaluate``: fly a policy on seeded episodes and report the paper's table.
 
 Episodes are spread over the scenes of the set, flown through the one navigation loop
-in parallel worker processes, and appended to ``PATH.episodes.jsonl`` as they finish,
-so an interrupted evaluation resumes where it stopped when run again with the same
-arguments. Each episode's time limit is the profile's ``timeout_s`` or three times its
-geodesic length at the maximum speed, whichever is longer. No episode is filtered out:
-the rates are unfiltered.
+in parallel worker processes (local, or on a Ray cluster with ``--ray``), and appended
+to ``PATH.episodes.jsonl`` as they finish, so an interrupted evaluation resumes where it
+stopped when run again with the same arguments. Each episode's time limit is the
+profile's ``timeout_s`` or three times its geodesic length at the maximum speed,
+whichever is longer. No episode is filtered out: the rates are unfiltered.
 """
 
 from __future__ import annotations
@@ -13,17 +13,19 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import multiprocessing
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from flight.atomic_write import atomic_write
 from flight.cli import ArgumentParser, at_least, write_json
 from flight.config import ConfigError
 from flightlog.provenance import flight_metadata
+from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
 from sim.episode import FlightLogRequest, run_episode, with_time_limit
 from sim.episodes import Episode, draw_episodes
 from sim.faults import Fault
@@ -94,14 +96,28 @@ def _init_worker(config: str, policy_name: str) -> None:
         use_threads(1)
 
 
-def _work(task: tuple[Episode, str, Path | None, Path | None]) -> dict[str, Any]:
+def _work(
+    task: tuple[Episode, str, Path | None, bool],
+) -> tuple[dict[str, Any], tuple[str, bytes] | None]:
+    """Fly one episode: its record and, if asked for, its flight log's name and bytes (the
+    driver writes the file, so a worker on another machine needs no shared folder)."""
     if _worker_profile is None:
         raise RuntimeError("worker used before initialisation")
-    episode, policy_name, model, log_dir = task
+    episode, policy_name, model, recorded = task
     if episode.scene not in _worker_scenes:
         _worker_scenes[episode.scene] = load_scene(episode.scene)
     scene = _worker_scenes[episode.scene]
-    return fly_episode(_worker_profile, scene, episode, policy_name, model, log_dir, _worker_config)
+    if not recorded:
+        record = fly_episode(
+            _worker_profile, scene, episode, policy_name, model, None, _worker_config
+        )
+        return record, None
+    with tempfile.TemporaryDirectory() as folder:
+        record = fly_episode(
+            _worker_profile, scene, episode, policy_name, model, Path(folder), _worker_config
+        )
+        name = log_name(episode)
+        return record, (name, (Path(folder) / name).read_bytes())
 
 
 def _key(record: dict[str, Any]) -> tuple[str, int, int]:
@@ -118,11 +134,14 @@ def evaluate(
     config: Path = DEFAULT_PROFILE,
     model: Path | None = None,
     log_dir: Path | None = None,
+    ray_address: str | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) an evaluation and return its report.
 
     ``model`` is the learned policy's model file (default: the shipped one); with
-    ``log_dir`` every episode flown is recorded there (one MCAP file each).
+    ``log_dir`` every episode flown is recorded there (one MCAP file each). Episodes are
+    flown on a local pool of ``workers`` processes, or on Ray at ``ray_address``
+    (:mod:`sim.batch`); every file is written here.
     """
     profile = load_sim_profile(config)
     episodes = draw_episodes(profile, scenes, count, seed)
@@ -136,7 +155,7 @@ def evaluate(
     ]
     done = {_key(r) for r in records}
     todo = [
-        (e, policy_name, model, log_dir)
+        (e, policy_name, model, log_dir is not None)
         for e in episodes
         if _key(dataclasses.asdict(e)) not in done
     ]
@@ -145,11 +164,13 @@ def evaluate(
     bar = ProgressBar("episodes", len(episodes), done=len(records))
     with (
         results_path.open("a") as sink,
-        multiprocessing.get_context("spawn").Pool(
-            workers, initializer=_init_worker, initargs=(str(config), policy_name)
-        ) as pool,
+        Batch(workers, _init_worker, (str(config), policy_name), ray_address) as pool,
     ):
-        for fresh_record in pool.imap_unordered(_work, todo):
+        for fresh_record, log in pool.imap_unordered(_work, todo):
+            if log is not None:
+                assert log_dir is not None
+                with atomic_write(log_dir / log[0]) as partial:
+                    partial.write_bytes(log[1])
             record = {**fresh_record, **identity}
             sink.write(json.dumps(record) + "\n")
             sink.flush()
@@ -222,6 +243,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--log-dir", type=Path, metavar="DIR", help="record every episode flown (MCAP) here"
     )
+    add_ray_argument(parser)
     return parser.parse_args(argv)
 
 
@@ -229,6 +251,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the evaluation; exit 2 on bad input."""
     args = parse_args(argv)
     try:
+        if args.ray is not None:
+            require_ray()
         scenes = [name for token in args.scenes for name in scene_names(token)]
         out = args.json or Path("runs") / f"eval-{args.policy}-{'-'.join(args.scenes)}.json"
         report = evaluate(
@@ -241,8 +265,9 @@ def main(argv: list[str] | None = None) -> int:
             args.config,
             args.model,
             args.log_dir,
+            args.ray,
         )
-    except (ConfigError, ValueError) as error:
+    except (ConfigError, RayMissingError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(format_table(report))
