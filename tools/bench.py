@@ -13,6 +13,8 @@ Benchmarks:
     recorder: the flight loop's tick latency with and without a flight log, same flights.
     sitl: the sim.sitl stand-ins through cflib, motioncapture and CPX (connect, log, rates).
     ray: seconds per 100 cheap flights with --ray local against the local pool, same flights.
+    train: perception.train's encoding and epochs on synthetic data, the code of 53eb444
+        against this tree (``--samples``: default the shipped model's 213,511).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from flight.cli import write_json
+from sim.batch import RayMissingError
 from tools import (
     bench_datagen,
     bench_expert,
@@ -33,6 +36,7 @@ from tools import (
     bench_recorder,
     bench_sim,
     bench_sitl,
+    bench_train,
 )
 
 BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
@@ -44,6 +48,7 @@ BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
     "recorder": bench_recorder.run,
     "sim": bench_sim.run,
     "sitl": bench_sitl.run,
+    "train": bench_train.run,
 }
 
 
@@ -69,7 +74,11 @@ def main(argv: list[str] | None = None) -> int:
                 f"{flag}: not a setting of {args.name} (its settings: {allowed or 'none'})"
             )
         options[key], *rest = rest
-    figures = run(**options)
+    try:
+        figures = run(**options)
+    except RayMissingError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     for key, value in figures.items():
         print(f"{key:40s} {value:.6g}")
     if args.json:

@@ -20,7 +20,8 @@ or mixed with the expert at ``--network-alpha``, and no model is trained between
 (one further DAgger iteration).
 
 Episodes are drawn per scene with the evaluation's sampler (``sim.episodes``, seeds
-apart from the evaluation's) and each is flown both ways, start to goal and back; a
+apart from the evaluation's; its coarse fields and descent paths, which are cheaper) and
+each is flown both ways, start to goal and back; a
 flight ends at the goal, at a collision or at its time limit. The on-disk layout is in
 ``perception.dataset``; an interrupted run resumes when started again with the same
 arguments (finished flights are kept, the rest are flown again).
@@ -32,7 +33,7 @@ import argparse
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -67,11 +68,11 @@ from sim.appearance import REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
 from sim.camera import SimCamera
 from sim.episode import with_time_limit
-from sim.episodes import Episode, draw_episodes
+from sim.episodes import COARSE_FACTOR, Episode, draw_episodes
 from sim.policies import make_sim_policy
 from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from sim.scene import Scene, load_scene, scene_names
-from sim.world import SimWorld, StartBlockedError
+from sim.world import StartBlockedError, WorldPool
 from tools.progress import ProgressBar
 
 EPISODE_SEED_OFFSET = 1_000_000  # keeps data episodes apart from evaluation seeds
@@ -219,9 +220,14 @@ class FlightRecord:
 
 
 def record_flight(
-    profile: SimProfile, scene: Scene, flight: Flight, network: Policy | None
+    profile: SimProfile,
+    scene: Scene,
+    flight: Flight,
+    network: Policy | None,
+    worlds: WorldPool,
 ) -> FlightRecord:
-    """Fly one flight and return its samples (none if its start is blocked)."""
+    """Fly one flight in a world of ``worlds`` and return its samples (none if its start
+    is blocked)."""
     episode = flight.episode
     start, goal = episode.start_m, episode.goal_m
     yaw = episode.start_yaw_rad
@@ -229,25 +235,28 @@ def record_flight(
         start, goal = goal, start
         yaw = float(np.arctan2(start[1] - goal[1], start[0] - goal[0]))
     profile = with_time_limit(profile, episode.geodesic_m)
+    # Nothing is recorded after arrival: end the flight there instead of hovering on.
+    profile = replace(profile, navigation=replace(profile.navigation, hover_after_s=0.0))
     seed = episode.seed * 10_007 + episode.index * 2 + int(flight.reverse)
     expert = make_sim_policy("expert", profile, scene, seed)
     assert isinstance(expert, ExpertPolicy)
     rng = np.random.default_rng(seed)
+    repainted = rng.random() < flight.repaint
     try:
-        world = SimWorld(profile, scene, start, yaw)
+        world = worlds.world(scene, "repainted" if repainted else "own", start, yaw)
     except StartBlockedError:
         return FlightRecord(flight, None, {"scene": scene.name})
-    with world:
-        if rng.random() < flight.repaint:
-            bodies = [*world.obstacle_ids, world.physics.floor_id]
-            SceneRepainter(world.physics.client, bodies, rng, flight.repaint_kinds).repaint()
-        mixture = RecordingMixture(
-            expert, network, flight.alpha, world.camera, flight.views_per_step, rng
-        )
-        loop = NavigationLoop(
-            world.vehicle, world.camera, world.clock, mixture, profile.navigation, [world.check]
-        )
-        loop.fly_to(goal)
+    if repainted:
+        bodies = [*world.obstacle_ids, world.physics.floor_id]
+        client = world.physics.client
+        SceneRepainter(client, bodies, rng, flight.repaint_kinds, world.textures).repaint()
+    mixture = RecordingMixture(
+        expert, network, flight.alpha, world.camera, flight.views_per_step, rng
+    )
+    loop = NavigationLoop(
+        world.vehicle, world.camera, world.clock, mixture, profile.navigation, [world.collision]
+    )
+    loop.fly_to(goal)
     samples = {
         name: np.asarray(values, dtype=RECORDED_DTYPES[name])
         for name, values in mixture.samples.items()
@@ -270,6 +279,9 @@ def _init_worker(config: str, models: dict[str, bytes]) -> None:
     driver ships them, so the workers need not see its files)."""
     use_threads(1)
     _worker["profile"] = load_sim_profile(config)
+    if "worlds" in _worker:  # a Ray worker kept from an earlier round
+        _worker["worlds"].close()
+    _worker["worlds"] = WorldPool(_worker["profile"])
     _worker["scenes"] = {}
     _worker["networks"] = {}
     with tempfile.TemporaryDirectory() as folder:
@@ -285,12 +297,23 @@ def _fly(flight: Flight) -> FlightRecord:
     if name not in scenes:
         scenes[name] = load_scene(name)
     network = None if flight.model is None else _worker["networks"][flight.model]
-    return record_flight(_worker["profile"], scenes[name], flight, network)
+    return record_flight(_worker["profile"], scenes[name], flight, network, _worker["worlds"])
 
 
 def _draw(task: tuple[str, int, int]) -> list[Episode]:
     scene, count, seed = task
-    return draw_episodes(_worker["profile"], [scene], count, seed)
+    return draw_episodes(_worker["profile"], [scene], count, seed, coarse=True)
+
+
+def sampling(profile: SimProfile) -> dict[str, Any]:
+    """How this code draws and labels samples, for the manifest (data made before it
+    used the evaluation's A* episodes, the expert's fine field and A* path, and hovered a
+    second after arrival)."""
+    return {
+        "episodes": f"sim.episodes coarse (fields {COARSE_FACTOR}x coarser, descent paths)",
+        "expert": asdict(profile.expert),
+        "after_arrival": "the flight ends on arrival",
+    }
 
 
 def episode_seed(seed: int, round_index: int, batch: int) -> int:
@@ -362,6 +385,7 @@ def generate(
         "version": 1,
         "settings": settings,
         **manifest,
+        "sampling": sampling(load_sim_profile(config)),
         "on_policy_rounds": on_policy_rounds,
         "rounds": [],
     }
