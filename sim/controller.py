@@ -91,6 +91,8 @@ class GeometricController:
         self._thrust_per_yaw_torque = 0.25 / params.torque_per_thrust_m
         self._integral = [0.0, 0.0, 0.0]
         self._predicted_thrusts_n: list[float] | None = None
+        self._lag_dt_s = 0.0
+        self._motor_alpha = self._lag_gain = 0.0
         self._setpoint: FullStateSetpoint | None = None
         self._setpoint_values: tuple[list[float], list[float], list[float], list[float], Vec]
 
@@ -216,7 +218,15 @@ class GeometricController:
         y_d = _unit(*_cross(z_d, heading), fallback=body_axes[1])
         desired_axes = (_cross(y_d, z_d), y_d, z_d)
         # m[i][j] = (Rd^T R)[i][j]: desired axis i against actual axis j.
-        m = [[_dot(d, a) for a in body_axes] for d in desired_axes]
+        a0, a1, a2 = body_axes
+        m = [
+            (
+                d[0] * a0[0] + d[1] * a0[1] + d[2] * a0[2],
+                d[0] * a1[0] + d[1] * a1[1] + d[2] * a1[2],
+                d[0] * a2[0] + d[1] * a2[1] + d[2] * a2[2],
+            )
+            for d in desired_axes
+        ]
         error_r = (
             0.5 * (m[2][1] - m[1][2]),
             0.5 * (m[0][2] - m[2][0]),
@@ -269,8 +279,11 @@ class GeometricController:
         if predicted is None:
             predicted = list(targets)
             self._predicted_thrusts_n = predicted
-        motor_alpha = -math.expm1(-dt_s / self._motor_tau_s)
-        gain = -math.expm1(-dt_s / self._compensated_tau_s) / motor_alpha
+        if dt_s != self._lag_dt_s:  # the same step every call in the simulation
+            self._lag_dt_s = dt_s
+            self._motor_alpha = -math.expm1(-dt_s / self._motor_tau_s)
+            self._lag_gain = -math.expm1(-dt_s / self._compensated_tau_s) / self._motor_alpha
+        motor_alpha, gain = self._motor_alpha, self._lag_gain
         max_n = self._max_thrust_n
         commands = [0.0, 0.0, 0.0, 0.0]
         for i in range(4):

@@ -66,6 +66,8 @@ class SimulatedCrazyflie:
         self._motor_thrusts_n = [0.0, 0.0, 0.0, 0.0]
         self._kinematics: Kinematics | None = None
         self._state: VehicleState | None = None
+        self._alpha_dt_s = 0.0
+        self._alpha = 0.0
 
     @property
     def params(self) -> VehicleParams:
@@ -126,43 +128,42 @@ class SimulatedCrazyflie:
             raise ValueError(f"expected 4 motor commands, got {len(motor_commands_n)}")
         if not dt_s > 0.0:
             raise ValueError(f"dt_s must be positive, got {dt_s}")
-        max_n = self._params.max_thrust_per_motor_n
-        alpha = -math.expm1(-dt_s / self._params.motor_time_constant_s)
-        thrusts = self._motor_thrusts_n
+        params = self._params
+        max_n = params.max_thrust_per_motor_n
+        if dt_s != self._alpha_dt_s:  # the same step every call in the simulation
+            self._alpha_dt_s = dt_s
+            self._alpha = -math.expm1(-dt_s / params.motor_time_constant_s)
+        alpha = self._alpha
+        t = self._motor_thrusts_n
         for i in range(4):
             command = min(max(float(motor_commands_n[i]), 0.0), max_n)
-            thrusts[i] += alpha * (command - thrusts[i])
+            t[i] += alpha * (command - t[i])
 
-        position, _, velocity, _, r = self._read()
-        drag = self._params.drag_coeffs_n_per_mps
-        v_body = [
-            r[0][i] * velocity[0] + r[1][i] * velocity[1] + r[2][i] * velocity[2] for i in range(3)
-        ]
-        force_body = (
-            drag[0] * v_body[0],
-            drag[1] * v_body[1],
-            drag[2] * v_body[2] + thrusts[0] + thrusts[1] + thrusts[2] + thrusts[3],
-        )
+        position, _, (vx, vy, vz), _, r = self._read()
+        drag_x, drag_y, drag_z = params.drag_coeffs_n_per_mps
+        # Body-frame velocity (R^T v), its drag and the motors' thrust, then back to world.
+        fx = drag_x * (r[0][0] * vx + r[1][0] * vy + r[2][0] * vz)
+        fy = drag_y * (r[0][1] * vx + r[1][1] * vy + r[2][1] * vz)
+        fz = drag_z * (r[0][2] * vx + r[1][2] * vy + r[2][2] * vz) + t[0] + t[1] + t[2] + t[3]
         offset = self._motor_offset_m
-        torque_body = (
-            offset * _signed_sum(ROLL_SIGNS, thrusts),
-            offset * _signed_sum(PITCH_SIGNS, thrusts),
-            self._params.torque_per_thrust_m * _signed_sum(YAW_SIGNS, thrusts),
-        )
+        tx = offset * _signed_sum(ROLL_SIGNS, t)
+        ty = offset * _signed_sum(PITCH_SIGNS, t)
+        tz = params.torque_per_thrust_m * _signed_sum(YAW_SIGNS, t)
+        client = self._client
         p.applyExternalForce(
             self._body_id,
             -1,
-            [_dot(row, force_body) for row in r],
+            [row[0] * fx + row[1] * fy + row[2] * fz for row in r],
             position,
             p.WORLD_FRAME,
-            physicsClientId=self._client,
+            physicsClientId=client,
         )
         p.applyExternalTorque(
             self._body_id,
             -1,
-            [_dot(row, torque_body) for row in r],
+            [row[0] * tx + row[1] * ty + row[2] * tz for row in r],
             p.WORLD_FRAME,
-            physicsClientId=self._client,
+            physicsClientId=client,
         )
 
     def state(self, now_s: float) -> VehicleState:
@@ -217,10 +218,6 @@ class Kinematics(NamedTuple):
     velocity_mps: Vec3
     body_rates_radps: Vec3
     rotation_rows: tuple[Vec3, Vec3, Vec3]
-
-
-def _dot(row: Vec3, vector: Vec3) -> float:
-    return row[0] * vector[0] + row[1] * vector[1] + row[2] * vector[2]
 
 
 def _signed_sum(signs: tuple[float, float, float, float], values: list[float]) -> float:
