@@ -23,6 +23,20 @@ class ConfigError(ValueError):
     """A configuration file or value is invalid; the message names file and key."""
 
 
+def read_yaml(path: Path) -> object:
+    """The parsed contents of a YAML file.
+
+    Raises:
+        ConfigError: the file is missing or not valid YAML (the message names it).
+    """
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+
+
 def load_config(path: str | Path, schema: type[T]) -> T:
     """Load a YAML file into the frozen dataclass ``schema``.
 
@@ -35,12 +49,7 @@ def load_config(path: str | Path, schema: type[T]) -> T:
         ConfigError: the file is missing, unreadable or does not match ``schema``.
     """
     path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+    raw = read_yaml(path)
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level")
     version = raw.pop("version", None)

@@ -25,9 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
-import yaml
-
-from flight.config import ConfigError, parse
+from flight.config import ConfigError, parse, read_yaml
 
 RECIPE_VERSION = 1
 SIM_PROFILE = "configs/sim.yaml"
@@ -264,12 +262,7 @@ def load_recipe(path: Path) -> Recipe:
     Raises:
         ConfigError: the file is missing or invalid (the message names file, stage and key).
     """
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+    raw = read_yaml(path)
     if not isinstance(raw, dict) or set(raw) != {"version", "stages"}:
         raise ConfigError(f"{path}: expected the keys 'version' and 'stages' and no others")
     if raw["version"] != RECIPE_VERSION:
