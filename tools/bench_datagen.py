@@ -3,12 +3,15 @@
 The same ``python -m tools.datagen`` runs, one worker each, in this working tree and in a
 ``git worktree`` of the baseline revision (made in a temporary folder, removed after),
 alternately, ``repeats`` times. Two runs per tree and repeat: a round flown by the expert
-(``--rounds 1``) and one flown by the shipped network and labelled by the expert
-(``--network``), the two kinds of flights a DAgger pipeline makes. A run's figure is its
-samples over the CPU seconds of its whole process tree (driver and worker: user plus
-system), which another load on the machine barely changes; its samples over its wall
-seconds are reported beside it. Both trees share the map cache (warmed first), so no run
-voxelises a scene.
+(``--network-alpha 1.0``) and one flown by the shipped network, both labelled by the
+expert, the two kinds of flights a DAgger pipeline makes; both name the shipped network
+(``--network``), so neither trains a model after its round (training is measured by
+``python -m tools.bench train``). A run's figure is its samples over the CPU seconds of
+its whole process tree (driver and worker: user plus system), which another load on the
+machine barely changes; its samples over its wall seconds are reported beside it. Every
+run has a cache folder of its own that shares only the scenes' maps and textures (warmed
+first), so no run voxelises a scene and each draws its episodes itself, as a new
+pipeline does.
 """
 
 from __future__ import annotations
@@ -31,7 +34,9 @@ from sim.scene import load_scene, scene_names
 
 ROOT = Path(__file__).resolve().parents[1]
 TEXTURES_DIR = MAPS_DIR.parent / "textures"
-KINDS = {"expert": ["--rounds", "1"], "network": ["--rounds", "1", "--network", str(SHIPPED_MODEL)]}
+_ROUND = ["--rounds", "1", "--network", str(SHIPPED_MODEL)]
+KINDS = {"expert": [*_ROUND, "--network-alpha", "1.0"], "network": _ROUND}
+"""A round with a given network trains no model: only the flights are measured."""
 
 
 def run(
