@@ -319,8 +319,11 @@ class _Sampler:
         reach_m = float(field.sample(goal)[0])
         if reach_m >= UNREACHABLE_M / 2:
             return None
-        path = descent_path(field, goal, start, 2.0 * reach_m + 1.0, grid.resolution_m)
-        return None if path is None else path[::-1]
+        # Steps of the coarse field's voxel, halved after (the classification counts points
+        # a planning voxel apart, as on an A* path).
+        step_m = COARSE_FACTOR * grid.resolution_m
+        path = descent_path(field, goal, start, 2.0 * reach_m + 1.0, step_m)
+        return None if path is None else _halved_steps(path[::-1])
 
     def _straddle(
         self, low: np.ndarray, high: np.ndarray, z_low: float, z_high: float
@@ -378,6 +381,14 @@ def _candidate_points(maps: ExpertMaps, scene: Scene) -> np.ndarray:
     if not keep.any():
         raise ValueError(f"scene {scene.name!r} has no free space for episodes")
     return points[keep]
+
+
+def _halved_steps(path: np.ndarray) -> np.ndarray:
+    """The polyline with the midpoint of every step inserted."""
+    halved = np.empty((2 * len(path) - 1, 3))
+    halved[0::2] = path
+    halved[1::2] = 0.5 * (path[:-1] + path[1:])
+    return halved
 
 
 def _segment_free(grid: OccupancyGrid, a: np.ndarray, b: np.ndarray) -> bool:

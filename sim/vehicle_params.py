@@ -16,6 +16,7 @@ the yaw reaction torque of motor i is ``s_i * torque_per_thrust * f_i`` with
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -164,4 +165,14 @@ def load_vehicle(name_or_path: str) -> VehicleParams:
     path = Path(name_or_path)
     if path.suffix == "" and len(path.parts) == 1:
         path = VEHICLES_DIR / f"{name_or_path}.yaml"
+    try:
+        stat = path.stat()
+    except OSError:
+        return load_config(path, VehicleParams)  # names the missing file
+    return _load_vehicle_file(path, stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=8)
+def _load_vehicle_file(path: Path, mtime_ns: int, size_bytes: int) -> VehicleParams:
+    """A vehicle file parsed once per version of it (each flight's set-up asks for it)."""
     return load_config(path, VehicleParams)
