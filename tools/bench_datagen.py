@@ -8,10 +8,12 @@ expert, the two kinds of flights a DAgger pipeline makes; both name the shipped 
 (``--network``), so neither trains a model after its round (training is measured by
 ``python -m tools.bench train``). A run's figure is its samples over the CPU seconds of
 its whole process tree (driver and worker: user plus system), which another load on the
-machine barely changes; its samples over its wall seconds are reported beside it. Every
-run has a cache folder of its own that shares only the scenes' maps and textures (warmed
-first), so no run voxelises a scene and each draws its episodes itself, as a new
-pipeline does.
+machine barely changes; beside it are its samples over its wall seconds and its marginal
+rate: with the samples and CPU seconds of a one-episode run of the same tree and kind
+taken away (start-up: imports, maps, the worker, its first flights), the rate a long run
+such as a pipeline's tends to. Every run has a cache folder of its own that shares only
+the scenes' maps and textures (warmed first), so no run voxelises a scene and each draws
+its episodes itself, as a new pipeline does.
 """
 
 from __future__ import annotations
@@ -71,21 +73,19 @@ def run(
                 capture_output=True,
             )
         try:
-            rates: dict[tuple[str, str], list[tuple[float, float]]] = {}
+            runs: dict[tuple[str, str], list[dict[str, float]]] = {}
             for repeat in range(int(repeats)):
                 for kind, flags in KINDS.items():
                     for tree_name, tree in trees.items():
                         out = Path(folder) / f"{tree_name}-{kind}-{repeat}"
-                        command = [*_datagen(scenes, samples, out), *flags]
-                        rate = _measure(command, tree, out)
-                        rates.setdefault((tree_name, kind), []).append(rate)
-            for (tree_name, kind), runs in rates.items():
-                figures[f"{tree_name}_{kind}_samples_per_cpu_s"] = statistics.median(
-                    cpu for cpu, _ in runs
-                )
-                figures[f"{tree_name}_{kind}_samples_per_wall_s"] = statistics.median(
-                    wall for _, wall in runs
-                )
+                        big = _measure([*_datagen(scenes, samples, out), *flags], tree, out)
+                        out = out.with_name(out.name + "-startup")
+                        small = _measure([*_datagen(scenes, "1", out, 1), *flags], tree, out)
+                        runs.setdefault((tree_name, kind), []).append(_rates(big, small))
+            for (tree_name, kind), rows in runs.items():
+                for figure in rows[0]:
+                    name = f"{tree_name}_{kind}_{figure}"
+                    figures[name] = statistics.median(row[figure] for row in rows)
         finally:
             for name in revisions:
                 subprocess.run(
@@ -93,17 +93,31 @@ def run(
                     check=False,
                     capture_output=True,
                 )
-    for kind in KINDS:
-        figures[f"{kind}_ratio"] = (
-            figures[f"current_{kind}_samples_per_cpu_s"]
-            / figures[f"baseline_{kind}_samples_per_cpu_s"]
+    for figure in ("samples_per_cpu_s", "marginal_samples_per_cpu_s"):
+        for kind in KINDS:
+            figures[f"{kind}_{figure}_ratio"] = (
+                figures[f"current_{kind}_{figure}"] / figures[f"baseline_{kind}_{figure}"]
+            )
+        figures[f"{figure}_ratio_geometric_mean"] = statistics.geometric_mean(
+            figures[f"{kind}_{figure}_ratio"] for kind in KINDS
         )
-    mean_ratio = statistics.geometric_mean(figures[f"{kind}_ratio"] for kind in KINDS)
-    figures["ratio_geometric_mean"] = mean_ratio
     return figures
 
 
-def _datagen(scenes: str, samples: str, out: Path) -> list[str]:
+def _rates(big: tuple[int, float, float], small: tuple[int, float, float]) -> dict[str, float]:
+    """A run's samples per CPU and per wall second, and those beyond the start-up (its
+    imports, maps, worker and first flights: a one-episode run's samples and seconds
+    taken away), the rate a long run tends to."""
+    (count, cpu_s, wall_s), (small_count, small_cpu_s, _) = big, small
+    return {
+        "samples_per_cpu_s": count / cpu_s,
+        "samples_per_wall_s": count / wall_s,
+        "marginal_samples_per_cpu_s": (count - small_count) / (cpu_s - small_cpu_s),
+        "startup_cpu_s": small_cpu_s,
+    }
+
+
+def _datagen(scenes: str, samples: str, out: Path, batch_episodes: int = 25) -> list[str]:
     return [
         sys.executable,
         "-m",
@@ -116,13 +130,15 @@ def _datagen(scenes: str, samples: str, out: Path) -> list[str]:
         "1",
         "--seed",
         "0",
+        "--batch-episodes",
+        str(batch_episodes),
         "--out",
         str(out),
     ]
 
 
-def _measure(command: list[str], tree: Path, out: Path) -> tuple[float, float]:
-    """Run ``command`` in ``tree``: (samples per CPU second, samples per wall second)."""
+def _measure(command: list[str], tree: Path, out: Path) -> tuple[int, float, float]:
+    """Run ``command`` in ``tree``: its samples, CPU seconds and wall seconds."""
     cache = out.with_name(out.name + "-cache")
     (cache / "maps").mkdir(parents=True)
     for map_file in MAPS_DIR.glob("*.npz"):
@@ -137,4 +153,4 @@ def _measure(command: list[str], tree: Path, out: Path) -> tuple[float, float]:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu_s = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     count = sum(row["samples"] for row in read_manifest(out)["rounds"])
-    return count / cpu_s, count / wall_s
+    return count, cpu_s, wall_s
