@@ -1,32 +1,49 @@
 """``python -m perception.train``: train the waypoint decoder on a DAgger data folder.
 
-The paper's recipe: MSE on the expert's ``[x, y, z, yaw]``, AdamW at lr 1e-4 and weight
-decay 1e-2. The encoder is frozen, so each image is encoded once and its features are
+The paper's recipe: MSE on the expert's ``[x, y, z, yaw]``, AdamW at weight decay 1e-2
+and lr 1e-4 on batches of 256; here on batches of 512 at lr 4e-4 (the rate scaled with
+the batch, then doubled: on the small real dataset, 3 seeds, that beats the paper's
+rate). The encoder is frozen, so each image is encoded once and its features are
 cached beside the data (``DIR/features/ENCODER/...``, see ``perception.dataset``); the
 validation split is by episode (both directions of an episode fall on the same side).
 Losses per epoch go to ``OUT.csv`` and ``OUT.png``; the weights of the epoch with the
-lowest validation loss are kept. After every epoch the training state is saved to
-``OUT.resume.pt``, so an interrupted training resumes at its next epoch when run again
-with the same data and settings (and gives the model an uninterrupted one would); the
-file is removed once the model is written.
+lowest validation loss are kept (``--patience N`` stops once N epochs bring no lower
+one; off by default, as the validation loss still falls at epoch 40; the model card
+records ``epochs_run`` and ``best_epoch``). After every epoch the training state is
+saved to ``OUT.resume.pt``, so an interrupted training resumes at its next epoch when
+run again with the same data and settings (and gives the model an uninterrupted one
+would); the file is removed once the model is written.
+
+Made to fit the pipeline on 2 cores (``python -m tools.bench train``, this code against
+53eb444's in one process): a flight's images are read once for all its views not cached
+yet, a recoloured look's gamma and gain go through a table of the 256 values (the same
+looks, bit for bit), and the encoder runs with its batch norms folded into its
+convolutions; the features of every view are one float16 array, standardised once into
+bfloat16, and the decoder's layers run in bfloat16 under autocast (weights, fused AdamW
+and the loss in float32); torch runs on one thread (``--threads``), since two stall
+each other whenever anything else runs on the cores.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import hashlib
 import sys
 import time
 import zlib
-from collections.abc import Sequence
-from dataclasses import asdict
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 import torch
+from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from flight.atomic_write import atomic_write
 from flight.cli import ArgumentParser, at_least, fraction, write_json
@@ -45,24 +62,62 @@ from perception.network import (
 )
 from tools.progress import ProgressBar
 
-LEARNING_RATE = 1e-4  # the paper's
+BATCH_SIZE = 512  # twice the paper's 256
+LEARNING_RATE = 4e-4  # the paper's 1e-4 at 256, scaled with the batch and doubled
 WEIGHT_DECAY = 1e-2  # the paper's
-BATCH_SIZE = 256
 COLOUR_COPIES = 2  # recoloured copies of every sample (the shipped model's setting)
+PATIENCE_EPOCHS = 0  # early stopping off by default
+TORCH_THREADS = 1  # on 2 cores, two threads fight whatever else runs there
+ENCODE_BATCH = 64  # images per encoder call (faster than larger batches here)
+CHUNK_ROWS = 2048  # rows at a time when standardising the inputs (a buffer in cache)
+
+View = tuple[bool, int]  # (left-right mirrored, recoloured look; 0: as recorded)
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """How the decoder is optimised.
+
+    Attributes:
+        batch_size: samples per step.
+        learning_rate, weight_decay: AdamW's.
+        patience_epochs: stop once this many epochs in a row bring no lower validation
+            loss (0: run every epoch).
+    """
+
+    batch_size: int = BATCH_SIZE
+    learning_rate: float = LEARNING_RATE
+    weight_decay: float = WEIGHT_DECAY
+    patience_epochs: int = PATIENCE_EPOCHS
+
+
+DEFAULT_SETTINGS = TrainSettings()
 
 
 def recoloured(images: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """uint8 RGB images (N, H, W, 3) in one random new look: colour channels swapped, hue
-    turned, and a gamma and a gain per channel."""
+    turned, and a gamma and a gain per channel (applied through a table of the 256
+    values)."""
     shape = images.shape
     swapped = np.ascontiguousarray(images[..., rng.permutation(3)]).reshape(-1, shape[2], 3)
     hsv = cv2.cvtColor(swapped, cv2.COLOR_RGB2HSV)
     hsv[..., 0] = ((hsv[..., 0].astype(np.int32) + int(rng.integers(0, 180))) % 180).astype(
         np.uint8
     )
-    rgb = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB).reshape(shape).astype(np.float32) / 255.0
-    rgb = rgb ** rng.uniform(0.6, 1.6, 3) * rng.uniform(0.6, 1.3, 3)
-    return (np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
+    rgb = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)
+    levels = np.arange(256, dtype=np.float32)[:, None] / 255.0
+    table = levels ** rng.uniform(0.6, 1.6, 3) * rng.uniform(0.6, 1.3, 3)
+    table_u8 = (np.clip(table, 0.0, 1.0) * 255.0).astype(np.uint8)
+    return cv2.LUT(rgb, table_u8[:, None, :]).reshape(shape)
+
+
+def training_views(mirror: bool, colour_copies: int) -> list[View]:
+    """The views every sample is trained in: as recorded, mirrored, each recoloured look."""
+    return [
+        (False, 0),
+        *([(True, 0)] if mirror else []),
+        *((False, k) for k in range(1, colour_copies + 1)),
+    ]
 
 
 def cached_features(
@@ -70,44 +125,90 @@ def cached_features(
     encoder_id: str,
     data_dir: Path,
     files: list[Path],
-    mirrored: bool = False,
-    look: int = 0,
-) -> np.ndarray:
-    """Features (N, F) float16 of every sample of ``files``, encoding only new flights.
+    counts: Sequence[int],
+    views: Sequence[View],
+    out: np.ndarray,
+) -> None:
+    """Fill ``out`` (len(views), N, F) with the float16 features of the N samples of
+    ``files`` (``counts`` per flight) in each view, encoding only what is not cached.
 
-    With ``mirrored`` the features are those of the left-right mirrored images; with
-    ``look`` k > 0 those of the images :func:`recoloured` in look k of each flight (the
-    same look every time for a flight and k).
+    A mirrored view holds the left-right mirrored images; a look k > 0 the images
+    :func:`recoloured` in look k of each flight (the same look every time for a flight
+    and k). A flight's images are read once for all its views not cached yet.
+
+    Raises:
+        ValueError: a cached feature file does not hold its flight's sample count.
     """
-    name = encoder_id + ("-mirrored" if mirrored else "") + (f"-look{look}" if look else "")
-    root = Path(data_dir) / "features" / name
-    parts = []
-    todo = [path for path in files if not _feature_path(root, data_dir, path).exists()]
-    bar = ProgressBar(f"encode {name}", len(files), done=len(files) - len(todo))
-    for path in files:
-        target = _feature_path(root, data_dir, path)
-        if not target.exists():
-            with np.load(path) as data:
-                images = data["image"][:, :, ::-1] if mirrored else data["image"]
-            if look:
-                flight_key = zlib.crc32(str(path.relative_to(data_dir)).encode())
-                images = recoloured(images, np.random.default_rng([look, flight_key]))
-            with torch.no_grad():
-                features = [
-                    encoder(to_input(images[i : i + 128], encoder.input_size_px)).flatten(1)
-                    for i in range(0, len(images), 128)
-                ]
-            array = torch.cat(features).numpy().astype(np.float16)
-            with atomic_write(target) as partial:
-                np.save(partial, array)
+    roots = [Path(data_dir) / "features" / _cache_name(encoder_id, view) for view in views]
+    targets = [[_feature_path(root, data_dir, path) for root in roots] for path in files]
+    todo = sum(not all(target.exists() for target in row) for row in targets)
+    bar = ProgressBar(f"encode {encoder_id} x{len(views)}", len(files), done=len(files) - todo)
+    fast = folded_batch_norms(encoder) if todo else encoder
+    start = 0
+    for path, count, row in zip(files, counts, targets, strict=True):
+        missing = [index for index, target in enumerate(row) if not target.exists()]
+        if missing:
+            encoded = _encode_views(fast, data_dir, path, [views[index] for index in missing])
+            for index, array in zip(missing, encoded, strict=True):
+                with atomic_write(row[index]) as partial:
+                    np.save(partial, array)
+                out[index, start : start + count] = array
             bar.advance()
-        parts.append(np.load(target))
+        for index, target in enumerate(row):
+            if index in missing:
+                continue
+            array = np.load(target)
+            if len(array) != count:
+                raise ValueError(f"{target} holds {len(array)} samples, its flight {count}")
+            out[index, start : start + count] = array
+        start += count
     bar.close()
-    return np.concatenate(parts)
+
+
+def _cache_name(encoder_id: str, view: View) -> str:
+    mirrored, look = view
+    return encoder_id + ("-mirrored" if mirrored else "") + (f"-look{look}" if look else "")
 
 
 def _feature_path(root: Path, data_dir: Path, flight: Path) -> Path:
     return (root / flight.relative_to(data_dir)).with_suffix(".npy")
+
+
+def _encode_views(
+    encoder: Encoder, data_dir: Path, flight: Path, views: Sequence[View]
+) -> list[np.ndarray]:
+    """float16 features (N, F) of one flight's images in each of ``views``."""
+    with np.load(flight) as data:
+        recorded = data["image"]
+    flight_key = zlib.crc32(str(flight.relative_to(data_dir)).encode())
+    images = []
+    for mirrored, look in views:
+        seen = recorded[:, :, ::-1] if mirrored else recorded
+        images.append(recoloured(seen, np.random.default_rng([look, flight_key])) if look else seen)
+    batch = np.concatenate(images)
+    with torch.inference_mode():
+        features = torch.cat(
+            [
+                encoder(to_input(batch[i : i + ENCODE_BATCH], encoder.input_size_px)).flatten(1)
+                for i in range(0, len(batch), ENCODE_BATCH)
+            ]
+        )
+    return np.split(features.numpy().astype(np.float16), len(views))
+
+
+def folded_batch_norms(encoder: Encoder) -> Encoder:
+    """A copy of the frozen ``encoder`` with every batch norm that follows a convolution in
+    a sequence folded into that convolution's weights (the same features, fewer passes)."""
+    folded = copy.deepcopy(encoder)
+    for module in folded.modules():
+        if not isinstance(module, nn.Sequential):
+            continue
+        for index in range(len(module) - 1):
+            conv, norm = module[index], module[index + 1]
+            if isinstance(conv, nn.Conv2d) and isinstance(norm, nn.BatchNorm2d):
+                module[index] = fuse_conv_bn_eval(conv, norm)
+                module[index + 1] = nn.Identity()
+    return folded
 
 
 def encoder_id(checkpoint: Path) -> str:
@@ -139,18 +240,21 @@ def train_decoder(
     seed: int,
     config: DecoderConfig = DEFAULT_DECODER,
     resume_path: Path | None = None,
+    settings: TrainSettings = DEFAULT_SETTINGS,
 ) -> tuple[WaypointDecoder, list[dict[str, float]]]:
-    """Train a decoder on waypoints ``targets`` (N, 4); it and the per-epoch ``train_loss``
-    and ``val_loss`` (MSE of ``[x, y, z, cos yaw, sin yaw]``).
+    """Train a decoder on float16 ``features`` (N, F) and waypoints ``targets`` (N, 4); it
+    and the per-epoch ``train_loss`` and ``val_loss`` (MSE of ``[x, y, z, cos yaw, sin
+    yaw]``).
 
-    Each epoch's row also holds its wall time ``epoch_s``. With ``resume_path`` the state
+    Each epoch's row also holds its wall time ``epoch_s``. With ``settings.patience_epochs``
+    the training stops early (fewer rows than ``epochs``). With ``resume_path`` the state
     after every epoch (weights, optimiser, random number generators, the rows) is written
     there, and a state found there is continued from.
 
     Raises:
         ValueError: the state at ``resume_path`` belongs to other data or settings.
     """
-    fingerprint = _fingerprint(features, state, targets, validation, epochs, seed, config)
+    fingerprint = _fingerprint(features, state, targets, validation, epochs, seed, config, settings)
     torch.manual_seed(seed)
     x = torch.from_numpy(features)
     s = torch.from_numpy(state)
@@ -158,8 +262,16 @@ def train_decoder(
     train_index = torch.from_numpy(np.flatnonzero(~validation))
     val_index = torch.from_numpy(np.flatnonzero(validation))
     decoder = WaypointDecoder(features.shape[1], config)
-    decoder.set_input_statistics(torch.cat([x[train_index].float(), s[train_index]], dim=1))
-    optimiser = torch.optim.AdamW(decoder.parameters(), lr=LEARNING_RATE, weight_decay=WEIGHT_DECAY)
+    mean, std = _input_statistics(x, s, train_index)
+    decoder.input_mean.copy_(mean)
+    decoder.input_std.copy_(std.clamp_min(1e-3))
+    inputs = _standardised(decoder, x, s)
+    optimiser = torch.optim.AdamW(
+        decoder.parameters(),
+        lr=settings.learning_rate,
+        weight_decay=settings.weight_decay,
+        fused=True,
+    )
     generator = torch.Generator().manual_seed(seed)
     history: list[dict[str, float]] = []
     best_loss, best_state = float("inf"), decoder.state_dict()
@@ -179,21 +291,28 @@ def train_decoder(
         first_epoch = len(history)
         print(f"resumed from {resume_path} after epoch {first_epoch}", file=sys.stderr)
     for epoch in range(first_epoch, epochs):
+        if _patience_spent(history, settings.patience_epochs):
+            print(
+                f"stopped after epoch {epoch}: no lower validation loss in "
+                f"{settings.patience_epochs} epochs",
+                file=sys.stderr,
+            )
+            break
         epoch_started_s = time.monotonic()
         decoder.train()
         order = train_index[torch.randperm(len(train_index), generator=generator)]
-        total = 0.0
-        for start in range(0, len(order), BATCH_SIZE):
-            batch = order[start : start + BATCH_SIZE]
-            loss = torch.nn.functional.mse_loss(
-                decoder.encoded(x[batch].float(), s[batch]), y[batch]
-            )
+        total = torch.zeros((), dtype=torch.float64)
+        for start in range(0, len(order), settings.batch_size):
+            batch = order[start : start + settings.batch_size]
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                predicted = _outputs(decoder, inputs.index_select(0, batch))
+            loss = torch.nn.functional.mse_loss(predicted, y[batch])
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
-            total += loss.item() * len(batch)
-        train_loss = total / max(len(order), 1)
-        val_loss = _mse(decoder, x, s, y, val_index) if len(val_index) else train_loss
+            total += loss.detach() * len(batch)
+        train_loss = float(total) / max(len(order), 1)
+        val_loss = _mse(decoder, inputs, y, val_index) if len(val_index) else train_loss
         history.append(
             {
                 "epoch": epoch + 1,
@@ -226,6 +345,45 @@ def train_decoder(
     return decoder.eval(), history
 
 
+def _patience_spent(history: list[dict[str, float]], patience_epochs: int) -> bool:
+    """Whether the last ``patience_epochs`` rows (0: never) hold no new lowest val_loss."""
+    if patience_epochs <= 0 or len(history) <= patience_epochs:
+        return False
+    losses = [row["val_loss"] for row in history]
+    return min(losses[-patience_epochs:]) >= min(losses[:-patience_epochs])
+
+
+def _input_statistics(
+    x: torch.Tensor, s: torch.Tensor, index: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Mean and standard deviation (float32) of the rows ``index`` of [x, s]: each chunk's
+    in float32, merged in float64 (Chan's pairwise update)."""
+    count = 0
+    mean = torch.zeros(x.shape[1] + s.shape[1], dtype=torch.float64)
+    squares = torch.zeros_like(mean)  # summed squared deviations from the mean
+    for rows in _chunks(x, s, index):
+        chunk_mean = rows.mean(dim=0)
+        chunk_squares = rows.sub_(chunk_mean).square_().sum(dim=0).double()
+        delta = chunk_mean.double() - mean
+        merged = count + len(rows)
+        mean += delta * (len(rows) / merged)
+        squares += chunk_squares + delta.square() * (count * len(rows) / merged)
+        count = merged
+    return mean.float(), (squares / max(count - 1, 1)).sqrt().float()
+
+
+def _chunks(x: torch.Tensor, s: torch.Tensor, index: torch.Tensor) -> Iterator[torch.Tensor]:
+    """The rows ``index`` of [x, s] in float32, ``CHUNK_ROWS`` at a time, in one buffer
+    (reused: each chunk is valid until the next)."""
+    buffer = torch.empty((CHUNK_ROWS, x.shape[1] + s.shape[1]))
+    for start in range(0, len(index), CHUNK_ROWS):
+        chunk = index[start : start + CHUNK_ROWS]
+        rows = buffer[: len(chunk)]
+        rows[:, : x.shape[1]].copy_(x.index_select(0, chunk))
+        rows[:, x.shape[1] :].copy_(s.index_select(0, chunk))
+        yield rows
+
+
 def _fingerprint(
     features: np.ndarray,
     state: np.ndarray,
@@ -234,6 +392,7 @@ def _fingerprint(
     epochs: int,
     seed: int,
     config: DecoderConfig,
+    settings: TrainSettings,
 ) -> dict[str, Any]:
     """What a resumed training must share with the one it continues (data checksummed)."""
     checksum = 0
@@ -245,24 +404,56 @@ def _fingerprint(
         "epochs": epochs,
         "seed": seed,
         "config": asdict(config),
-        "learning_rate": LEARNING_RATE,
-        "weight_decay": WEIGHT_DECAY,
-        "batch_size": BATCH_SIZE,
+        "settings": asdict(settings),
     }
 
 
-@torch.no_grad()
+@torch.inference_mode()
 def _mse(
-    decoder: WaypointDecoder, x: torch.Tensor, s: torch.Tensor, y: torch.Tensor, index: torch.Tensor
+    decoder: WaypointDecoder, inputs: torch.Tensor, y: torch.Tensor, index: torch.Tensor
 ) -> float:
+    """The MSE over the rows ``index`` of the standardised ``inputs``, as trained."""
     decoder.eval()
-    predicted = torch.cat(
-        [
-            decoder.encoded(x[index[i : i + 4096]].float(), s[index[i : i + 4096]])
-            for i in range(0, len(index), 4096)
-        ]
-    )
-    return float(torch.nn.functional.mse_loss(predicted, y[index]))
+    total = 0.0
+    for i in range(0, len(index), 4096):
+        chunk = index[i : i + 4096]
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            predicted = _outputs(decoder, inputs.index_select(0, chunk))
+        total += float(torch.nn.functional.mse_loss(predicted, y[chunk], reduction="sum"))
+    return total / (len(index) * y.shape[1])
+
+
+def _standardised(decoder: WaypointDecoder, x: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+    """The decoder's inputs [x, s] (N, F + 8) standardised by its statistics, in bfloat16
+    (what its first layer gets under autocast), computed once for every epoch."""
+    inputs = torch.empty((len(x), x.shape[1] + s.shape[1]), dtype=torch.bfloat16)
+    for start, rows in zip(
+        range(0, len(x), CHUNK_ROWS), _chunks(x, s, torch.arange(len(x))), strict=True
+    ):
+        inputs[start : start + len(rows)] = rows.sub_(decoder.input_mean).div_(decoder.input_std)
+    return inputs
+
+
+def _outputs(decoder: WaypointDecoder, inputs: torch.Tensor) -> torch.Tensor:
+    """``decoder.encoded`` (B, 5) of inputs it has standardised already (B, F + 8); under
+    autocast its layers run in bfloat16 and its outputs in float32."""
+    if decoder.config.feature_dropout > 0:
+        features = decoder.feature_dropout(inputs[:, : decoder.feature_size])
+        inputs = torch.cat([features, inputs[:, decoder.feature_size :]], dim=1)
+    raw = decoder.layers(inputs).float()
+    position = torch.tanh(raw[:, :3]) * decoder.config.max_offset_m
+    return torch.cat([position, torch.nn.functional.normalize(raw[:, 3:], dim=1)], dim=1)
+
+
+@contextmanager
+def torch_threads(count: int) -> Iterator[None]:
+    """Torch's CPU threads set to ``count`` within the block, restored after it."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def train_model(
@@ -276,6 +467,8 @@ def train_model(
     encoder_kind: str = "compact",
     mirror: bool = True,
     colour_copies: int = COLOUR_COPIES,
+    settings: TrainSettings = DEFAULT_SETTINGS,
+    threads: int = TORCH_THREADS,
 ) -> WaypointModel:
     """Train on every flight in ``data_dir`` (one data folder or several) and save the
     model to ``out`` with its losses
@@ -284,7 +477,7 @@ def train_model(
     With ``mirror`` every sample is also used left-right mirrored (image, goal, velocity,
     yaw rate and waypoint), which doubles the data for free: the world has no handedness.
     ``colour_copies`` more copies of every sample show its image :func:`recoloured`, so
-    the decoder leans on shapes more than on colours.
+    the decoder leans on shapes more than on colours. Torch runs on ``threads`` threads.
 
     Raises:
         ValueError: the folder holds no flights.
@@ -297,36 +490,28 @@ def train_model(
     if empty:
         raise ValueError(f"{', '.join(empty)} holds no flight files (run tools.datagen first)")
     encoder = load_encoder(encoder_kind, encoder_checkpoint)
-    name = encoder_id(encoder_checkpoint)
     samples = load_samples(files)
-    goal, velocity = samples.goal_heading_m, samples.velocity_heading_mps
-    yaw_rate, targets = samples.yaw_rate_radps, samples.expert_waypoint
-    plain_state = state_vector(goal, velocity, yaw_rate)
     validation = validation_mask(samples, val_fraction, seed)
-    # Every sample as recorded, mirrored, and in each recoloured look: (mirrored, look).
-    views = [(False, 0), *([(True, 0)] if mirror else [])]
-    views += [(False, look) for look in range(1, colour_copies + 1)]
-    mirrored_state = state_vector(*mirror_inputs(goal, velocity, yaw_rate))
-    features = np.concatenate(
-        [
-            np.concatenate(
-                [
-                    cached_features(encoder, name, folder, found, flip, look)
-                    for folder, found in zip(folders, per_folder, strict=True)
-                ]
-            )
-            for flip, look in views
-        ]
-    )
-    state = np.concatenate([mirrored_state if flip else plain_state for flip, _ in views])
-    targets = np.concatenate([mirror_waypoints(targets) if flip else targets for flip, _ in views])
-    view_validation = np.concatenate([validation] * len(views))
+    views = training_views(mirror, colour_copies)
     resume_path = out.with_suffix(".resume.pt")
-    setup_s = time.monotonic() - started_s
-    decoder, history = train_decoder(
-        features, state, targets, view_validation, epochs, seed, config, resume_path
-    )
+    with torch_threads(threads):
+        name = encoder_id(encoder_checkpoint)
+        features = _view_features(encoder, name, folders, per_folder, samples, views)
+        state, targets = _view_labels(samples, views)
+        setup_s = time.monotonic() - started_s
+        decoder, history = train_decoder(
+            features,
+            state,
+            targets,
+            np.tile(validation, len(views)),
+            epochs,
+            seed,
+            config,
+            resume_path,
+            settings,
+        )
     manifests = [read_manifest(folder) for folder in folders]
+    losses = [row["val_loss"] for row in history]
     metadata: dict[str, Any] = {
         "data": {
             "folder": str(folders[0]) if len(folders) == 1 else [str(f) for f in folders],
@@ -337,12 +522,14 @@ def train_model(
         },
         "encoder_sha256": file_sha256(encoder_checkpoint),
         "epochs": epochs,
+        "epochs_run": len(history),
+        "best_epoch": int(np.argmin(losses)) + 1,
         "mirror": mirror,
         "colour_copies": colour_copies,
         "seed": seed,
-        "learning_rate": LEARNING_RATE,
-        "weight_decay": WEIGHT_DECAY,
-        "best_val_loss": min(row["val_loss"] for row in history),
+        **asdict(settings),
+        "threads": threads,
+        "best_val_loss": min(losses),
         # Every epoch's time, those of an interrupted run included, and this run's set-up.
         "train_s": round(setup_s + sum(row["epoch_s"] for row in history), 1),
     }
@@ -362,6 +549,42 @@ def train_model(
     write_json(out.with_suffix(".json"), card)
     resume_path.unlink()
     return model
+
+
+def _view_features(
+    encoder: Encoder,
+    name: str,
+    folders: list[Path],
+    per_folder: list[list[Path]],
+    samples: Samples,
+    views: list[View],
+) -> np.ndarray:
+    """One float16 array (V * N, F) of every sample in every view, view after view (row
+    v * N + i is sample i in view v), each folder's features cached in that folder."""
+    features = np.empty((len(views) * len(samples), encoder.feature_size), dtype=np.float16)
+    by_view = features.reshape(len(views), len(samples), -1)
+    counts = np.bincount(samples.flight, minlength=len(samples.files))
+    first_flight = first_row = 0
+    for folder, found in zip(folders, per_folder, strict=True):
+        flights = counts[first_flight : first_flight + len(found)]
+        rows = by_view[:, first_row : first_row + int(flights.sum())]
+        cached_features(encoder, name, folder, found, flights.tolist(), views, rows)
+        first_flight, first_row = first_flight + len(found), first_row + int(flights.sum())
+    return features
+
+
+def _view_labels(samples: Samples, views: list[View]) -> tuple[np.ndarray, np.ndarray]:
+    """State inputs (V * N, 8) and waypoints (V * N, 4) in the order of
+    :func:`_view_features`, mirrored for the mirrored views."""
+    goal, velocity = samples.goal_heading_m, samples.velocity_heading_mps
+    yaw_rate, waypoints = samples.yaw_rate_radps, samples.expert_waypoint
+    plain = state_vector(goal, velocity, yaw_rate)
+    mirrored = state_vector(*mirror_inputs(goal, velocity, yaw_rate))
+    state = np.concatenate([mirrored if flip else plain for flip, _ in views])
+    targets = np.concatenate(
+        [mirror_waypoints(waypoints) if flip else waypoints for flip, _ in views]
+    )
+    return state, targets
 
 
 def write_losses(
@@ -430,6 +653,15 @@ def main(argv: list[str] | None = None) -> int:
         default=COLOUR_COPIES,
         help="recoloured copies of every sample (features cached per copy)",
     )
+    parser.add_argument(
+        "--patience",
+        type=at_least(0),
+        default=PATIENCE_EPOCHS,
+        help="stop after this many epochs without a lower validation loss (0: never)",
+    )
+    parser.add_argument(
+        "--threads", type=at_least(1), default=TORCH_THREADS, help="torch CPU threads"
+    )
     args = parser.parse_args(argv)
     try:
         model = train_model(
@@ -441,13 +673,16 @@ def main(argv: list[str] | None = None) -> int:
             args.val_fraction,
             encoder_kind=args.encoder_kind,
             colour_copies=args.colour_copies,
+            settings=replace(DEFAULT_SETTINGS, patience_epochs=args.patience),
+            threads=args.threads,
         )
     except (FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(
         f"model written to {args.out}: {model.metadata['data']['samples']} samples, "
-        f"best validation MSE {model.metadata['best_val_loss']:.4f}"
+        f"best validation MSE {model.metadata['best_val_loss']:.4f} at epoch "
+        f"{model.metadata['best_epoch']} of {model.metadata['epochs_run']}"
     )
     return 0
 

@@ -6,9 +6,11 @@ import csv
 import subprocess
 import sys
 import time
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 import torch
@@ -26,18 +28,28 @@ from perception.dataset import (
     read_flight,
     write_flight,
 )
-from perception.encoders import CompactEncoder, load_encoder, to_input
+from perception.encoders import CompactEncoder, freeze, load_encoder, to_input
 from perception.model import WaypointModel, load_model
-from perception.network import GOAL_CLIP_M, DecoderConfig, WaypointDecoder, state_vector
+from perception.network import (
+    GOAL_CLIP_M,
+    DecoderConfig,
+    WaypointDecoder,
+    encode_waypoints,
+    state_vector,
+)
 from perception.normals import focal_px, normals_from_depth
 from perception.policy import LearnedPolicy
 from perception.pretrain import NormalsHead, augment, downsample_normals, normals_loss
 from perception.train import (
+    TrainSettings,
+    cached_features,
+    folded_batch_norms,
     mirror_inputs,
     mirror_waypoints,
     recoloured,
     train_decoder,
     train_model,
+    training_views,
     validation_mask,
 )
 
@@ -317,6 +329,74 @@ def test_a_resume_file_of_another_training_is_refused(tmp_path: Path) -> None:
     train_decoder(features, state, targets, validation, 2, 0, config, resume)
     with pytest.raises(ValueError, match=r"m\.resume\.pt holds the state of a training on other"):
         train_decoder(features, state, targets * 0.5, validation, 2, 0, config, resume)
+    with pytest.raises(ValueError, match=r"m\.resume\.pt holds the state of a training on other"):
+        train_decoder(
+            features, state, targets, validation, 2, 0, config, resume, TrainSettings(batch_size=64)
+        )
+
+
+def test_the_validation_loss_is_that_of_the_decoder_as_flown() -> None:
+    rng = np.random.default_rng(2)
+    count = 2000
+    goal = rng.uniform(-3.0, 3.0, (count, 3))
+    state = state_vector(goal, rng.normal(0, 0.3, (count, 3)), rng.normal(0, 0.2, count))
+    targets = np.column_stack([np.tanh(goal) * 0.8, np.arctan2(goal[:, 1], goal[:, 0])])
+    features = (rng.normal(size=(count, 48)) * 3.0 + 1.0).astype(np.float16)
+    validation = np.arange(count) % 4 == 0
+    settings = TrainSettings(batch_size=64, learning_rate=1e-3)
+    decoder, history = train_decoder(
+        features, state, targets, validation, 6, 0, DecoderConfig(hidden_size=32), None, settings
+    )
+    # The kept decoder, run in float32 on the raw features as a policy runs it, gives the
+    # best epoch's validation loss (which training measures on bfloat16 layers).
+    with torch.no_grad():
+        predicted = decoder.encoded(
+            torch.from_numpy(features[validation]).float(), torch.from_numpy(state[validation])
+        )
+    expected = encode_waypoints(targets[validation])
+    flown_loss = float(((predicted.numpy() - expected) ** 2).mean())
+    best = min(row["val_loss"] for row in history)
+    assert flown_loss == pytest.approx(best, rel=0.01)
+    assert best < 0.8 * history[0]["val_loss"]  # the epochs differ by more than that
+    # The decoder standardises with the training rows' statistics.
+    train_inputs = np.column_stack([features[~validation].astype(np.float64), state[~validation]])
+    assert np.allclose(decoder.input_mean.numpy(), train_inputs.mean(axis=0), atol=1e-4)
+    assert np.allclose(decoder.input_std.numpy(), train_inputs.std(axis=0, ddof=1), rtol=1e-4)
+
+
+def test_training_stops_once_its_patience_is_spent_and_keeps_the_best_epoch(
+    tmp_path: Path,
+) -> None:
+    rng = np.random.default_rng(0)
+    count = 600
+    goal = rng.uniform(-3.0, 3.0, (count, 3))
+    state = state_vector(goal, np.zeros((count, 3)), np.zeros(count))
+    # Labels that are noise: the validation loss soon stops falling while training overfits.
+    targets = np.column_stack([rng.uniform(-1, 1, (count, 3)), rng.uniform(-3, 3, count)])
+    features = rng.normal(size=(count, 32)).astype(np.float16)
+    validation = np.arange(count) % 4 == 0
+    settings = TrainSettings(batch_size=32, learning_rate=3e-3, patience_epochs=3)
+    config = DecoderConfig(hidden_size=64, dropout=0.0)
+    resume = tmp_path / "m.resume.pt"
+    decoder, history = train_decoder(
+        features, state, targets, validation, 80, 0, config, resume, settings
+    )
+    losses = [row["val_loss"] for row in history]
+    best = int(np.argmin(losses))
+    assert 4 <= len(history) < 80
+    assert len(history) == best + 1 + 3  # stopped right after 3 epochs without a new best
+    # The kept weights are the best epoch's, the last epoch's are not.
+    last = torch.load(resume, weights_only=False)["decoder"]
+    kept = decoder.state_dict()
+    assert any(not torch.equal(kept[name], last[name]) for name in kept)
+    assert torch.load(resume, weights_only=False)["best"].keys() == kept.keys()
+    assert all(
+        torch.equal(kept[name], value)
+        for name, value in torch.load(resume, weights_only=False)["best"].items()
+    )
+    # Run again on its state, a stopped training stays stopped: no further epoch.
+    _, again = train_decoder(features, state, targets, validation, 80, 0, config, resume, settings)
+    assert again == history
 
 
 RESUMABLE_PRETRAINING = """
@@ -394,6 +474,78 @@ def test_a_recoloured_look_keeps_the_shapes_and_changes_the_colours() -> None:
     assert not np.array_equal(looks[0], looks[1])
 
 
+def per_pixel_recoloured(images: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The recolouring computed pixel by pixel in floating point (no table)."""
+    shape = images.shape
+    swapped = np.ascontiguousarray(images[..., rng.permutation(3)]).reshape(-1, shape[2], 3)
+    hsv = cv2.cvtColor(swapped, cv2.COLOR_RGB2HSV)
+    hsv[..., 0] = (hsv[..., 0].astype(np.int32) + int(rng.integers(0, 180))) % 180
+    rgb = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB).reshape(shape).astype(np.float32) / 255.0
+    rgb = rgb ** rng.uniform(0.6, 1.6, 3) * rng.uniform(0.6, 1.3, 3)
+    return (np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def test_the_recolouring_table_gives_the_per_pixel_look() -> None:
+    images = np.random.default_rng(4).integers(0, 256, (3, 40, 24, 3), dtype=np.uint8)
+    for look in range(1, 9):
+        expected = per_pixel_recoloured(images, np.random.default_rng([look, 11]))
+        assert np.array_equal(recoloured(images, np.random.default_rng([look, 11])), expected)
+
+
+def test_folded_batch_norms_give_the_same_features() -> None:
+    torch.manual_seed(3)
+    encoder = CompactEncoder()
+    for module in encoder.modules():
+        if isinstance(module, torch.nn.BatchNorm2d):  # statistics far from the identity
+            module.running_mean.uniform_(-0.5, 0.5)
+            module.running_var.uniform_(0.2, 3.0)
+            module.weight.data.uniform_(0.5, 1.5)
+            module.bias.data.uniform_(-0.3, 0.3)
+    encoder = freeze(encoder)
+    folded = folded_batch_norms(encoder)
+    count = sum(isinstance(m, torch.nn.BatchNorm2d) for m in encoder.modules())
+    assert count == 4 and not any(isinstance(m, torch.nn.BatchNorm2d) for m in folded.modules())
+    images = to_input(
+        np.random.default_rng(5).integers(0, 256, (4, 128, 128, 3), dtype=np.uint8), 128
+    )
+    with torch.no_grad():
+        expected, got = encoder(images), folded(images)
+    assert torch.allclose(got, expected, atol=1e-4 * float(expected.abs().max()))
+    assert sum(isinstance(m, torch.nn.BatchNorm2d) for m in encoder.modules()) == count
+
+
+def test_cached_features_hold_every_view_of_every_flight(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    make_folder(data, 2, 3)
+    files = flight_files(data)
+    encoder = load_encoder("compact", write_encoder(tmp_path / "enc.pt"))
+    views = training_views(True, 2)
+    assert views == [(False, 0), (True, 0), (False, 1), (False, 2)]
+    out = np.zeros((4, 12, encoder.feature_size), dtype=np.float16)
+    cached_features(encoder, "enc", data, files, [3, 3, 3, 3], views, out)
+    for index, path in enumerate(files):
+        images = read_flight(path)["image"]
+        key = zlib.crc32(str(path.relative_to(data)).encode())
+        seen = [
+            images,
+            images[:, :, ::-1],
+            *(recoloured(images, np.random.default_rng([look, key])) for look in (1, 2)),
+        ]
+        for view, view_images in enumerate(seen):
+            with torch.no_grad():
+                expected = encoder(to_input(view_images, 128)).flatten(1).numpy()
+            got = out[view, 3 * index : 3 * index + 3].astype(np.float32)
+            assert np.allclose(got, expected, rtol=2e-3, atol=2e-3 * np.abs(expected).max())
+    # Read back from the cache, the same features; a cache of another length is refused.
+    again = np.zeros_like(out)
+    cached_features(encoder, "enc", data, files, [3, 3, 3, 3], views, again)
+    assert np.array_equal(again, out)
+    stale = data / "features" / "enc-look2" / files[1].relative_to(data).with_suffix(".npy")
+    np.save(stale, out[3, :2])
+    with pytest.raises(ValueError, match=r"enc-look2/.*holds 2 samples, its flight 3"):
+        cached_features(encoder, "enc", data, files, [3, 3, 3, 3], views, again)
+
+
 def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Path) -> None:
     data = tmp_path / "data"
     make_folder(data, 6, 4)
@@ -411,6 +563,10 @@ def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Pat
     for cache in caches:
         assert len(list((data / "features" / cache).rglob("*.npy"))) == 12
     assert model.metadata["data"]["samples"] == 48 and model.metadata["colour_copies"] == 2
+    assert model.metadata["epochs_run"] == 3 and model.metadata["patience_epochs"] == 0
+    losses = [float(row["val_loss"]) for row in rows]
+    assert model.metadata["best_epoch"] == 1 + losses.index(min(losses))
+    assert model.metadata["batch_size"] == train.BATCH_SIZE and model.metadata["threads"] == 1
     # One of the 6 episodes (its two flights of 4 samples) is held out, counted once
     # however many views of each sample the decoder sees.
     assert model.metadata["data"]["validation_samples"] == 8
@@ -429,7 +585,14 @@ def test_train_model_takes_several_data_folders(tmp_path: Path) -> None:
     make_folder(first, 6, 4)
     make_folder(second, 4, 4)
     encoder = write_encoder(tmp_path / "enc.pt")
-    model = train_model([first, second], tmp_path / "m.pt", encoder, epochs=2, colour_copies=0)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        model = train_model([first, second], tmp_path / "m.pt", encoder, epochs=2, colour_copies=0)
+        assert torch.get_num_threads() == 2  # trained on one thread, then given back
+    finally:
+        torch.set_num_threads(threads)
+    assert model.metadata["threads"] == 1
     assert model.metadata["data"]["samples"] == 48 + 32
     assert model.metadata["data"]["folder"] == [str(first), str(second)]
     assert (second / "features").is_dir()  # each folder keeps its own feature cache
@@ -556,6 +719,8 @@ def test_the_mirror_averaged_policy_is_exactly_mirror_symmetric() -> None:
         (train.main, ["--data", "x", "--out", "m.pt", "--val-fraction", "1"], "--val-fraction"),
         (train.main, ["--data", "x", "--out", "m.pt", "--val-fraction", "0"], "--val-fraction"),
         (train.main, ["--data", "x", "--out", "m.pt", "--colour-copies", "-1"], "--colour-copies"),
+        (train.main, ["--data", "x", "--out", "m.pt", "--patience", "-1"], "--patience"),
+        (train.main, ["--data", "x", "--out", "m.pt", "--threads", "0"], "--threads"),
         (pretrain.main, ["--views", "zero"], "--views"),
         (pretrain.main, ["--repaint", "2"], "--repaint"),
     ],
