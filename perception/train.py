@@ -14,14 +14,19 @@ saved to ``OUT.resume.pt``, so an interrupted training resumes at its next epoch
 run again with the same data and settings (and gives the model an uninterrupted one
 would); the file is removed once the model is written.
 
-Made to fit the pipeline on 2 cores (``python -m tools.bench train``, this code against
-53eb444's in one process): a flight's images are read once for all its views not cached
-yet, a recoloured look's gamma and gain go through a table of the 256 values (the same
-looks, bit for bit), and the encoder runs with its batch norms folded into its
-convolutions; the features of every view are one float16 array, standardised once into
+Made to fit the pipeline on 2 cores: a flight's images are read once for all its views
+not cached yet, ``ENCODE_WORKERS`` flights are encoded at once (each on its own
+thread), the encoder runs with its batch norms folded into its convolutions, and a
+recoloured look's gamma and gain go through a table of the 256 values (the same looks,
+bit for bit); the features of every view are one float16 array, standardised once into
 bfloat16, and the decoder's layers run in bfloat16 under autocast (weights, fused AdamW
 and the loss in float32); torch runs on one thread (``--threads``), since two stall
-each other whenever anything else runs on the cores.
+each other whenever anything else runs on the cores. ``python -m tools.bench train
+--samples 20000`` (this code against 53eb444's in one process, scaled to the shipped
+model's 213,511 samples, idle machine): encoding 1,206 -> 598 s, an epoch 50.0 -> 25.9 s,
+the shipped run 2,330 -> 1,209 s (1.93x; its measured 1,644.7 s would be 854 s). On the
+small real dataset (3,803 samples, seeds 0-2) the kept validation MSE is 0.0986, 0.0748,
+0.0962 against 0.0992, 0.0803, 0.0992.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ import sys
 import time
 import zlib
 from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -69,6 +75,7 @@ COLOUR_COPIES = 2  # recoloured copies of every sample (the shipped model's sett
 PATIENCE_EPOCHS = 0  # early stopping off by default
 TORCH_THREADS = 1  # on 2 cores, two threads fight whatever else runs there
 ENCODE_BATCH = 64  # images per encoder call (faster than larger batches here)
+ENCODE_WORKERS = 2  # flights encoded at once, each on the caller's torch threads
 CHUNK_ROWS = 2048  # rows at a time when standardising the inputs (a buffer in cache)
 
 View = tuple[bool, int]  # (left-right mirrored, recoloured look; 0: as recorded)
@@ -134,34 +141,53 @@ def cached_features(
 
     A mirrored view holds the left-right mirrored images; a look k > 0 the images
     :func:`recoloured` in look k of each flight (the same look every time for a flight
-    and k). A flight's images are read once for all its views not cached yet.
+    and k). A flight's images are read once for all its views not cached yet, and
+    ``ENCODE_WORKERS`` flights are encoded at once.
 
     Raises:
         ValueError: a cached feature file does not hold its flight's sample count.
     """
     roots = [Path(data_dir) / "features" / _cache_name(encoder_id, view) for view in views]
     targets = [[_feature_path(root, data_dir, path) for root in roots] for path in files]
-    todo = sum(not all(target.exists() for target in row) for row in targets)
-    bar = ProgressBar(f"encode {encoder_id} x{len(views)}", len(files), done=len(files) - todo)
-    fast = folded_batch_norms(encoder) if todo else encoder
-    start = 0
-    for path, count, row in zip(files, counts, targets, strict=True):
-        missing = [index for index, target in enumerate(row) if not target.exists()]
-        if missing:
-            encoded = _encode_views(fast, data_dir, path, [views[index] for index in missing])
-            for index, array in zip(missing, encoded, strict=True):
-                with atomic_write(row[index]) as partial:
-                    np.save(partial, array)
+    missing = [
+        [index for index, target in enumerate(row) if not target.exists()] for row in targets
+    ]
+    jobs = [
+        (path, [views[index] for index in todo])
+        for path, todo in zip(files, missing, strict=True)
+        if todo
+    ]
+    bar = ProgressBar(f"encode {encoder_id} x{len(views)}", len(files), done=len(files) - len(jobs))
+    fast = folded_batch_norms(encoder) if jobs else encoder
+
+    def encode(job: tuple[Path, list[View]]) -> list[np.ndarray]:
+        return _encode_views(fast, data_dir, *job)
+
+    # Whole flights at a time on each worker thread: nothing for the threads to wait on.
+    threads = torch.get_num_threads()
+    pool = ThreadPoolExecutor(
+        ENCODE_WORKERS, initializer=torch.set_num_threads, initargs=(threads,)
+    )
+    try:
+        encoded = pool.map(encode, jobs)
+        start = 0
+        for count, row, todo in zip(counts, targets, missing, strict=True):
+            if todo:
+                for index, array in zip(todo, next(encoded), strict=True):
+                    with atomic_write(row[index]) as partial:
+                        np.save(partial, array)
+                    out[index, start : start + count] = array
+                bar.advance()
+            for index, target in enumerate(row):
+                if index in todo:
+                    continue
+                array = np.load(target)
+                if len(array) != count:
+                    raise ValueError(f"{target} holds {len(array)} samples, its flight {count}")
                 out[index, start : start + count] = array
-            bar.advance()
-        for index, target in enumerate(row):
-            if index in missing:
-                continue
-            array = np.load(target)
-            if len(array) != count:
-                raise ValueError(f"{target} holds {len(array)} samples, its flight {count}")
-            out[index, start : start + count] = array
-        start += count
+            start += count
+    finally:
+        pool.shutdown(cancel_futures=True)  # an error stops the flights not started yet
     bar.close()
 
 

@@ -12,7 +12,7 @@ shared machine:
   mirrored, two recoloured looks) with nothing cached, in chunks of flights, old then new;
 - ``load_cached_old_s``, ``load_cached_new_s``: reading every view back from the cache;
 - ``setup_old_s``, ``setup_new_s``: ``train_decoder``'s set-up before its first epoch
-  (input statistics), medians;
+  (input statistics; the new code also standardises every input once), medians;
 - ``epoch_old_s``, ``epoch_new_s``: one epoch (training and validation), medians; the
   old code on torch's default threads (``default_threads``), the new on
   ``TORCH_THREADS``; ``epoch_old_1_thread_s`` and ``epoch_new_2_threads_s`` the other
@@ -22,7 +22,11 @@ shared machine:
   213,511 / N) and its 40 epochs: ``from_scratch`` encodes every sample,
   ``shipped_run`` only the 55,302 of the two folders the shipped run had not cached and
   reads the rest from the cache (the 1,644.7 s of ``perception/models/learned.json``
-  were measured that way).
+  were measured that way);
+- ``shipped_run_ratio``: the old projection over the new; ``shipped_run_scaled_new_s``
+  the 1,644.7 s divided by it (load on the machine slows both codes, the old one's two
+  threads most, so a loaded run overstates the ratio);
+- ``load_1min_start``, ``load_1min_end``: the machine's load average around the run.
 
 The validation split holds the shipped run's share of the samples (86,312 of 213,511),
 so an epoch's training and validation rows are in its proportion.
@@ -32,6 +36,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import statistics
 import subprocess
 import tempfile
@@ -48,6 +53,7 @@ SHIPPED_SAMPLES = 213_511  # perception/models/learned.json
 SHIPPED_VALIDATION_SAMPLES = 86_312
 SHIPPED_UNCACHED_SAMPLES = 55_302  # runs/dagger-wb-iter5 and -iter5b: 213,511 - 158,209
 SHIPPED_EPOCHS = 40
+SHIPPED_TRAIN_S = 1644.7  # its train_s, measured by the old code on this machine
 BASELINE_COMMIT = "53eb444"  # perception/train.py before the speed-up
 FLIGHT_SAMPLES = 25  # the shipped data hold 24.5 samples a flight
 ENCODE_CHUNKS = 6  # alternations of the old and the new encoding
@@ -64,6 +70,7 @@ def run(samples: str = str(SHIPPED_SAMPLES)) -> dict[str, float]:
     from perception.network import state_vector
 
     count = int(samples)
+    load_start = os.getloadavg()[0]
     default_threads = torch.get_num_threads()
     old = _baseline_module()
     encoder = load_encoder("compact", DEFAULT_ENCODER)
@@ -154,6 +161,10 @@ def run(samples: str = str(SHIPPED_SAMPLES)) -> dict[str, float]:
             + encode_per_sample_s * SHIPPED_UNCACHED_SAMPLES
             + load_per_sample_s * (SHIPPED_SAMPLES - SHIPPED_UNCACHED_SAMPLES)
         )
+    ratio = figures["projected_shipped_run_old_s"] / figures["projected_shipped_run_new_s"]
+    figures["shipped_run_ratio"] = ratio
+    figures["shipped_run_scaled_new_s"] = SHIPPED_TRAIN_S / ratio
+    figures["load_1min_start"], figures["load_1min_end"] = load_start, os.getloadavg()[0]
     return figures
 
 
