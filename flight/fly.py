@@ -52,10 +52,10 @@ from flight.pacing import WallClock
 from flight.perception_worker import PerceptionError, RemotePolicy, WorkerProcess
 from flight.policies import DirectPolicy
 from flight.preflight import CheckResult, PreflightInputs, format_table, run_checks
+from flight.sim_profile import SimProfile, load_sim_profile
 from flight.types import VehicleState
 from flightlog.provenance import flight_metadata, git_revision
 from flightlog.recorder import FlightRecorder
-from sim.profile import SimProfile, load_sim_profile
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "flight.yaml"
 REPO_ROOT = DEFAULT_CONFIG.parent.parent

@@ -28,9 +28,9 @@ from zmq.auth.thread import ThreadAuthenticator
 from zmq.utils.monitor import recv_monitor_message
 
 from flight.child_process import first_line
+from flight.faults import Fault, FaultError, parse_fault
 from flight.types import Observation, Waypoint
 from flight.worker_keys import KeysError, client_keys, is_loopback, make_keys, server_keys
-from sim.faults import Fault, FaultError, parse_fault
 
 READY = "perception worker ready:"
 STALL_S = 2.0  # how late a policy-timeout fault answers

@@ -13,33 +13,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 import torch
 from torch import nn
 
+from perception.encoder_interface import Encoder
+from perception.images import COMPACT_INPUT_PX, resize
+from perception.taskonomy import TaskonomyEncoder, load_taskonomy_state
 from perception.torchfile import read_torch_file
 
 ENCODER_KINDS = ("compact", "taskonomy_normals")
-DEFAULT_ENCODER = Path(__file__).resolve().parent / "models" / "encoder-compact.pt"
-
-
-class Encoder(nn.Module):
-    """An image encoder: ``forward`` maps (B, 3, S, S) in [-1, 1] to (B, C, H, W) features.
-
-    Attributes:
-        input_size_px: the side S of the square input.
-        feature_shape: (C, H, W) of the output.
-    """
-
-    input_size_px: int
-    feature_shape: tuple[int, int, int]
-
-    @property
-    def feature_size(self) -> int:
-        """Number of features per image (C * H * W)."""
-        channels, height, width = self.feature_shape
-        return channels * height * width
 
 
 def _conv(in_channels: int, out_channels: int, kernel: int, stride: int) -> nn.Sequential:
@@ -56,7 +39,7 @@ class CompactEncoder(Encoder):
     The output has the shape of the Taskonomy encoder's, so either can feed the decoder.
     """
 
-    input_size_px = 128
+    input_size_px = COMPACT_INPUT_PX
     feature_shape = (8, 16, 16)
 
     def __init__(self) -> None:
@@ -83,8 +66,6 @@ def build_encoder(kind: str) -> Encoder:
     if kind == "compact":
         return CompactEncoder()
     if kind == "taskonomy_normals":
-        from perception.taskonomy import TaskonomyEncoder
-
         return TaskonomyEncoder()
     raise ValueError(f"unknown encoder {kind!r}; allowed: {', '.join(ENCODER_KINDS)}")
 
@@ -101,8 +82,6 @@ def load_encoder(kind: str, checkpoint: Path) -> Encoder:
         raise FileNotFoundError(f"encoder checkpoint {checkpoint} does not exist")
     encoder = build_encoder(kind)
     if kind == "taskonomy_normals":
-        from perception.taskonomy import load_taskonomy_state
-
         state = load_taskonomy_state(checkpoint)
     else:
         state = _read_state(checkpoint)
@@ -141,10 +120,3 @@ def to_input(images: np.ndarray, size_px: int) -> torch.Tensor:
         images = np.stack([resize(image, size_px) for image in images])
     tensor = torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2)
     return tensor.float().div_(127.5).sub_(1.0)
-
-
-def resize(image: np.ndarray, size_px: int) -> np.ndarray:
-    """One uint8 RGB image resized to ``size_px`` x ``size_px`` by area averaging."""
-    if image.shape[:2] == (size_px, size_px):
-        return image
-    return cv2.resize(image, (size_px, size_px), interpolation=cv2.INTER_AREA)

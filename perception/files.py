@@ -1,4 +1,5 @@
-"""The shipped model's path and file hashes, without importing torch (flight logs need them)."""
+"""The shipped model's and encoder's paths and file hashes, without importing torch
+(flight logs and the data workers that fly only the expert need them)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import hashlib
 from pathlib import Path
 
 SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "learned.pt"
+DEFAULT_ENCODER = Path(__file__).resolve().parent / "models" / "encoder-compact.pt"
+"""The shipped pretrained compact encoder."""
 
 
 def file_sha256(path: Path) -> str:

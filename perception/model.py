@@ -16,7 +16,8 @@ import numpy as np
 import torch
 
 from flight.atomic_write import atomic_write
-from perception.encoders import Encoder, build_encoder, freeze, load_encoder, to_input
+from perception.encoder_interface import Encoder
+from perception.encoders import build_encoder, freeze, load_encoder, to_input
 from perception.network import DecoderConfig, WaypointDecoder, state_vector
 from perception.torchfile import read_torch_file
 

@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from flight.types import Observation, Waypoint
-from perception.encoders import resize
+from perception.images import resize
 from perception.model import WaypointModel
 from perception.network import mirror_inputs, mirror_waypoints
 

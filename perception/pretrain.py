@@ -29,16 +29,18 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch import nn
+from tqdm import tqdm
 
 from flight.atomic_write import atomic_write
 from flight.cli import ArgumentParser, at_least, fraction
 from flight.frames import matrix_to_quat
 from flight.types import Pose
-from perception.encoders import DEFAULT_ENCODER, CompactEncoder, Encoder, to_input
+from perception.encoder_interface import Encoder
+from perception.encoders import CompactEncoder, to_input
+from perception.files import DEFAULT_ENCODER
 from perception.normals import normals_from_depth
 from perception.train import write_losses
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
-from tools.progress import ProgressBar
 
 NORMALS_SIZE_PX = 32
 CHUNK_VIEWS = 500
@@ -87,9 +89,9 @@ def render_views(
     With ``repainted`` every view shows the scene in a new random look
     (:class:`sim.appearance.SceneRepainter`); otherwise in its own.
     """
+    from flight.sim_profile import load_sim_profile
     from sim.appearance import SceneRepainter
     from sim.maps import profile_maps
-    from sim.profile import load_sim_profile
     from sim.scene import load_scene
     from sim.world import SimWorld
 
@@ -216,7 +218,7 @@ def render_chunks(
             chunk_seed = seed * 100_003 + scene_index * 1009 + chunk
             tasks.append((path, scene, count, chunk_seed, repainted))
     todo = [task for task in tasks if not task[0].exists()]
-    bar = ProgressBar("views", len(tasks), done=len(tasks) - len(todo))
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="views", unit="chunk")
     with Batch(workers, ray_address=ray_address) as pool:
         for path, rendered in pool.imap_unordered(_render_chunk, todo):
             with atomic_write(path) as partial:
@@ -226,7 +228,7 @@ def render_chunks(
                     normals=rendered["normals"],
                     valid=rendered["valid"],
                 )
-            bar.advance()
+            bar.update()
     bar.close()
     return [task[0] for task in tasks]
 
@@ -306,7 +308,7 @@ def pretrain(
         encoder.train()
         head.train()
         shuffled = train_index[torch.randperm(len(train_index), generator=generator)]
-        bar = ProgressBar(f"epoch {epoch + 1}/{epochs}", len(shuffled))
+        bar = tqdm(total=len(shuffled), desc=f"epoch {epoch + 1}/{epochs}", unit="view")
         total = 0.0
         for start in range(0, len(shuffled), batch_size):
             batch = shuffled[start : start + batch_size]
@@ -318,7 +320,7 @@ def pretrain(
             optimiser.step()
             schedule.step()
             total += loss.item() * len(batch)
-            bar.advance(len(batch))
+            bar.update(len(batch))
         bar.close()
         val_loss = _evaluate(encoder, head, images, normals, valid, val_index)
         history.append(

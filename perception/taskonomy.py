@@ -20,7 +20,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from perception.encoders import Encoder
+from perception.encoder_interface import Encoder
 from perception.torchfile import read_torch_file
 
 EXPANSION = 4  # output channels of a bottleneck block per channel of its 3 x 3 convolution

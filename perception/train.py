@@ -50,12 +50,14 @@ import numpy as np
 import torch
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
+from tqdm import tqdm
 
 from flight.atomic_write import atomic_write
 from flight.cli import ArgumentParser, at_least, fraction, write_json
 from perception.dataset import Samples, flight_files, load_samples, read_manifest
-from perception.encoders import DEFAULT_ENCODER, ENCODER_KINDS, Encoder, load_encoder, to_input
-from perception.files import file_sha256
+from perception.encoder_interface import Encoder
+from perception.encoders import ENCODER_KINDS, load_encoder, to_input
+from perception.files import DEFAULT_ENCODER, file_sha256
 from perception.model import WaypointModel
 from perception.network import (
     DEFAULT_DECODER,
@@ -66,7 +68,6 @@ from perception.network import (
     mirror_waypoints,
     state_vector,
 )
-from tools.progress import ProgressBar
 
 BATCH_SIZE = 512  # twice the paper's 256
 LEARNING_RATE = 4e-4  # the paper's 1e-4 at 256, scaled with the batch and doubled
@@ -157,7 +158,12 @@ def cached_features(
         for path, todo in zip(files, missing, strict=True)
         if todo
     ]
-    bar = ProgressBar(f"encode {encoder_id} x{len(views)}", len(files), done=len(files) - len(jobs))
+    bar = tqdm(
+        total=len(files),
+        initial=len(files) - len(jobs),
+        desc=f"encode {encoder_id} x{len(views)}",
+        unit="flight",
+    )
     fast = folded_batch_norms(encoder) if jobs else encoder
 
     def encode(job: tuple[Path, list[View]]) -> list[np.ndarray]:
@@ -177,7 +183,7 @@ def cached_features(
                     with atomic_write(row[index]) as partial:
                         np.save(partial, array)
                     out[index, start : start + count] = array
-                bar.advance()
+                bar.update()
             for index, target in enumerate(row):
                 if index in todo:
                     continue

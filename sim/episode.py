@@ -9,8 +9,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from flight.events import EventLog
+from flight.faults import Fault
 from flight.interfaces import Policy
 from flight.loop import EpisodeCheck, FlightResult, NavigationLoop
+from flight.sim_profile import SimProfile
 from sim.fault_injection import (
     FaultyCamera,
     FaultyPolicy,
@@ -19,9 +21,7 @@ from sim.fault_injection import (
     InjectedFaults,
     SimProbes,
 )
-from sim.faults import Fault
 from sim.flight_log import start_flight_log
-from sim.profile import SimProfile
 from sim.scene import Scene
 from sim.world import SimWorld
 

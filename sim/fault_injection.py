@@ -21,10 +21,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from flight.events import EventLog
+from flight.faults import IN_PROCESS_FAULTS, Fault, FaultError
 from flight.interfaces import Camera, Policy, Telemetry
 from flight.types import Frame, FullStateSetpoint, Observation, Pose, VehicleState, Waypoint
 from sim.backends import SimPoseSource, SimVehicle
-from sim.faults import IN_PROCESS_FAULTS, Fault, FaultError
 
 
 class InjectedFaults:

@@ -18,11 +18,11 @@ import pybullet as p
 
 from flight.atomic_write import atomic_write
 from flight.cache import cache_root
+from flight.sim_profile import SimProfile
 from planning.expert import ExpertMaps
 from planning.fields import GoalFieldCache, ScalarField, coarse_geodesic_distance, signed_distance
 from planning.occupancy import OccupancyGrid
 from sim.mapping import occupancy_from_world
-from sim.profile import SimProfile
 from sim.scene import Scene, build_scene
 from sim.vehicle_params import load_vehicle
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 from flight.interfaces import Policy
 from flight.policies import POLICY_NAMES, make_policy
+from flight.sim_profile import SimProfile
 from planning.expert import ExpertPolicy
 from sim.maps import profile_maps
-from sim.profile import SimProfile
 from sim.scene import Scene
 
 SIM_POLICY_NAMES = (*POLICY_NAMES, "expert", "learned")

@@ -9,11 +9,11 @@ import numpy as np
 import pybullet as p
 
 from flight.loop import Outcome
+from flight.sim_profile import SimProfile
 from flight.types import FullStateSetpoint, VehicleState
 from sim.backends import LockstepClock, SimPoseSource, SimVehicle
 from sim.camera import SimCamera
 from sim.physics import Physics
-from sim.profile import SimProfile
 from sim.scene import Scene, build_scene
 from sim.vehicle_params import load_vehicle
 

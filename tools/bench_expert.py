@@ -10,6 +10,7 @@ from __future__ import annotations
 import statistics
 import time
 
+from flight.sim_profile import load_sim_profile
 from flight.types import Observation, Waypoint
 from planning.astar import astar
 from planning.expert import ExpertPolicy
@@ -18,7 +19,6 @@ from planning.slope_paths import slope_limited_paths
 from sim.episode import run_episode
 from sim.episodes import draw_episodes
 from sim.policies import make_sim_policy
-from sim.profile import load_sim_profile
 from sim.scene import load_scene, scene_names
 
 EPISODES = 3

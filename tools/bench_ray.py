@@ -21,9 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from flight.sim_profile import load_sim_profile
 from sim.batch import LOCAL_RAY, require_ray
 from sim.episodes import draw_episodes
-from sim.profile import load_sim_profile
 from tools.evaluate import evaluate
 
 FLIGHTS = 100

@@ -18,10 +18,10 @@ import statistics
 import tempfile
 from pathlib import Path
 
+from flight.sim_profile import load_sim_profile
 from sim.episode import FlightLogRequest, run_episode
 from sim.episodes import draw_episodes
 from sim.policies import make_sim_policy
-from sim.profile import load_sim_profile
 from sim.scene import load_scene
 
 PAIRS = 4

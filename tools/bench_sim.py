@@ -8,9 +8,9 @@ from __future__ import annotations
 import statistics
 import time
 
+from flight.sim_profile import load_sim_profile
 from flight.types import FullStateSetpoint
 from sim.physics import Physics
-from sim.profile import load_sim_profile
 from sim.scene import load_scene
 from sim.vehicle_params import load_vehicle
 from sim.world import SimWorld

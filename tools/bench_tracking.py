@@ -30,7 +30,7 @@ from flight.types import FlatState, FullStateSetpoint
 from planning.flatness import setpoint_from_flat
 from planning.minsnap import EndCondition, plan_segment
 from sim.physics import Physics
-from sim.profile import DEFAULT_PROFILE, load_sim_profile
+from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from sim.vehicle_params import load_vehicle
 
 profile = load_sim_profile(DEFAULT_PROFILE)

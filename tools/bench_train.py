@@ -66,7 +66,8 @@ def run(samples: str = str(SHIPPED_SAMPLES)) -> dict[str, float]:
 
     from perception import train
     from perception.dataset import flight_files, load_samples
-    from perception.encoders import DEFAULT_ENCODER, load_encoder
+    from perception.encoders import load_encoder
+    from perception.files import DEFAULT_ENCODER
     from perception.network import state_vector
 
     count = int(samples)

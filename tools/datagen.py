@@ -38,12 +38,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from flight.cli import ArgumentParser, at_least, fraction
 from flight.config import ConfigError
 from flight.frames import quat_to_yaw, world_to_heading, yaw_to_quat
 from flight.interfaces import Policy
 from flight.loop import NavigationLoop
+from flight.sim_profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from flight.types import Observation, Pose, Waypoint
 from perception.dataset import (
     EXTRA_VIEW,
@@ -58,11 +60,8 @@ from perception.dataset import (
     write_flight,
     write_manifest,
 )
-from perception.encoders import DEFAULT_ENCODER, CompactEncoder, resize
-from perception.files import file_sha256
-from perception.model import load_model
-from perception.policy import LearnedPolicy, use_threads
-from perception.train import train_model
+from perception.files import DEFAULT_ENCODER, file_sha256
+from perception.images import COMPACT_INPUT_PX, resize
 from planning.expert import ExpertPolicy
 from sim.appearance import REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
@@ -70,10 +69,8 @@ from sim.camera import SimCamera
 from sim.episode import with_time_limit
 from sim.episodes import COARSE_FACTOR, Episode, draw_episodes
 from sim.policies import make_sim_policy
-from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from sim.scene import Scene, load_scene, scene_names
 from sim.world import StartBlockedError, WorldPool
-from tools.progress import ProgressBar
 
 EPISODE_SEED_OFFSET = 1_000_000  # keeps data episodes apart from evaluation seeds
 VIEW_NOISE_M = (0.15, 0.15, 0.08)
@@ -151,7 +148,7 @@ class RecordingMixture:
     def _record(
         self, observation: Observation, image: np.ndarray, label: Waypoint, by: int
     ) -> None:
-        self.samples["image"].append(resize(image, CompactEncoder.input_size_px))
+        self.samples["image"].append(resize(image, COMPACT_INPUT_PX))
         self.samples["goal_heading_m"].append(observation.goal_heading_m)
         self.samples["velocity_heading_mps"].append(observation.velocity_heading_mps)
         self.samples["yaw_rate_radps"].append(observation.yaw_rate_radps)
@@ -277,13 +274,18 @@ _worker: dict[str, Any] = {}
 def _init_worker(config: str, models: dict[str, bytes]) -> None:
     """A worker's profile and networks (each model file's bytes, keyed by its path: the
     driver ships them, so the workers need not see its files)."""
-    use_threads(1)
     _worker["profile"] = load_sim_profile(config)
     if "worlds" in _worker:  # a Ray worker kept from an earlier round
         _worker["worlds"].close()
     _worker["worlds"] = WorldPool(_worker["profile"])
     _worker["scenes"] = {}
     _worker["networks"] = {}
+    if not models:
+        return  # an expert-only round: torch (2.5 s of start-up) is not imported
+    from perception.model import load_model
+    from perception.policy import LearnedPolicy, use_threads
+
+    use_threads(1)
     with tempfile.TemporaryDirectory() as folder:
         for index, (path, data) in enumerate(models.items()):
             copy = Path(folder) / f"model-{index}.pt"
@@ -394,7 +396,7 @@ def generate(
     previous_s = float(manifest.get("generation_s", 0.0))
     target = -(-samples_per_scene // rounds)
     folders = {scene: load_scene(scene).name for scene in scenes}  # names, or paths to YAML
-    progress = ProgressBar("samples", target * total_rounds * len(scenes))
+    progress = tqdm(total=target * total_rounds * len(scenes), desc="samples", unit="sample")
     for round_index in range(total_rounds):
         model = out / "models" / f"round_{round_index - 1}.pt" if round_index else network
         round_alpha = network_alpha if network is not None else alpha(round_index, rounds)
@@ -404,7 +406,7 @@ def generate(
             )
             for scene in scenes
         }
-        progress.advance(sum(min(c, target) for c in counts.values()))
+        progress.update(sum(min(c, target) for c in counts.values()))
         models = {} if model is None else {str(model): model.read_bytes()}
         with Batch(workers, _init_worker, (str(config), models), ray_address) as pool:
             batch = 0
@@ -440,16 +442,16 @@ def generate(
                     scene = record.flight.episode.scene
                     before = counts[scene]
                     counts[scene] += record.write()
-                    progress.advance(
-                        max(0, min(counts[scene], target) - min(before, target)),
-                        extra=f"round {round_index} batch {batch}",
-                    )
+                    progress.set_postfix_str(f"round {round_index} batch {batch}", refresh=False)
+                    progress.update(max(0, min(counts[scene], target) - min(before, target)))
                 batch += 1
         files = sorted((out / f"round_{round_index}").glob("*/*.npz"))
         summary = _round_summary(round_index, round_alpha, files)
         if network is None:
             model_path = out / "models" / f"round_{round_index}.pt"
             if not model_path.exists():
+                from perception.train import train_model  # torch, only where a round trains
+
                 train_model(out, model_path, encoder, epochs, seed, colour_copies=0)
             summary["model"] = str(model_path)
         else:

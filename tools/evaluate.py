@@ -21,19 +21,20 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from flight.atomic_write import atomic_write
 from flight.cli import ArgumentParser, at_least, write_json
 from flight.config import ConfigError
+from flight.faults import Fault
+from flight.sim_profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from flightlog.provenance import flight_metadata
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
 from sim.episode import FlightLogRequest, run_episode, with_time_limit
 from sim.episodes import Episode, draw_episodes
-from sim.faults import Fault
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
-from sim.profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from sim.scene import Scene, load_scene, scene_names
 from tools.eval_report import format_table, summarise
-from tools.progress import ProgressBar
 
 _worker_profile: SimProfile | None = None
 _worker_config: Path = DEFAULT_PROFILE
@@ -161,7 +162,7 @@ def evaluate(
     ]
     started_s = time.monotonic()
     successes = sum(bool(r["success"]) for r in records)
-    bar = ProgressBar("episodes", len(episodes), done=len(records))
+    bar = tqdm(total=len(episodes), initial=len(records), desc="episodes", unit="episode")
     with (
         results_path.open("a") as sink,
         Batch(workers, _init_worker, (str(config), policy_name), ray_address) as pool,
@@ -176,7 +177,8 @@ def evaluate(
             sink.flush()
             records.append(record)
             successes += bool(record["success"])
-            bar.advance(extra=f"success {100 * successes / len(records):5.1f}%")
+            bar.set_postfix_str(f"success {100 * successes / len(records):5.1f}%", refresh=False)
+            bar.update()
     bar.close()
     records.sort(key=_key)
     report = summarise(policy_name, records)

@@ -27,17 +27,17 @@ from typing import Any
 
 import numpy as np
 import yaml
+from tqdm import tqdm
 
 from flight.cli import ArgumentParser, at_least, write_json
+from flight.faults import FAULTS, parse_fault
 from flight.hardware_profile import load_flight_profile
+from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from flightlog.reader import read_log
 from flightlog.summary import events
 from sim.episodes import Episode, draw_episodes
-from sim.faults import FAULTS, parse_fault
-from sim.profile import DEFAULT_PROFILE, load_sim_profile
 from sim.scene import load_scene, scene_names
 from tools.evaluate import fly_episode, log_name, model_sha256
-from tools.progress import ProgressBar
 
 FAULT_AT_S = 1.0
 """Seconds into the navigation at which each fault starts (before the shortest flights end)."""
@@ -333,7 +333,9 @@ def main(argv: list[str] | None = None) -> int:
     ]  # records of another model or seed are not this table's
     seen = {(r["fault"], r["scene"], r["index"]) for r in done}
     todo = [(k, e) for k in TABLE_FAULTS for e in episodes if (k, e.scene, e.index) not in seen]
-    bar = ProgressBar("flights", len(TABLE_FAULTS) * len(episodes), done=len(done))
+    bar = tqdm(
+        total=len(TABLE_FAULTS) * len(episodes), initial=len(done), desc="flights", unit="flight"
+    )
     records = list(done)
     log_dir = args.log_dir / mode
     with tempfile.TemporaryDirectory() as work, sink.open("a") as out:
@@ -348,7 +350,8 @@ def main(argv: list[str] | None = None) -> int:
                 out.write(json.dumps(record) + "\n")
                 out.flush()
                 records.append(record)
-                bar.advance(extra=f"{kind} {record['outcome']}")
+                bar.set_postfix_str(f"{kind} {record['outcome']}", refresh=False)
+                bar.update()
         finally:
             if sitl is not None:
                 sitl.stop()

@@ -25,11 +25,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from flight.atomic_write import atomic_write, is_partial
 from flight.cli import ArgumentParser, at_least
 from flight.config import ConfigError
 from flight.frames import heading_to_world, quat_to_yaw, world_to_heading
+from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from flight.types import Observation, VehicleState
 from perception.dataset import (
     RECORDED_DTYPES,
@@ -43,9 +45,7 @@ from perception.dataset import (
 )
 from planning.expert import ExpertPolicy
 from sim.policies import make_sim_policy
-from sim.profile import DEFAULT_PROFILE, load_sim_profile
 from sim.scene import Scene, load_scene
-from tools.progress import ProgressBar
 
 RECORDED_STATE = (*STATE_ARRAYS, "goal_m")
 
@@ -129,12 +129,12 @@ def relabel(data: Path, out: Path, config: Path, workers: int) -> int:
     tasks = [(path, out / path.relative_to(data)) for path in files]
     todo = [task for task in tasks if not task[1].exists()]
     write_manifest(out, {**manifest, "relabelled": {"from": str(data), "config": str(config)}})
-    bar = ProgressBar("flights", len(tasks), done=len(tasks) - len(todo))
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="flights", unit="flight")
     with multiprocessing.get_context("spawn").Pool(
         workers, initializer=_init_worker, initargs=(str(config), tokens)
     ) as pool:
         for _ in pool.imap_unordered(_relabel, todo):
-            bar.advance()
+            bar.update()
     bar.close()
     share_features(data, out)
     return len(todo)

@@ -115,8 +115,8 @@ def resimulate(log: FlightLog) -> dict[str, Any]:
     """
     import dataclasses
 
+    from flight.sim_profile import load_sim_profile
     from sim.episode import run_episode
-    from sim.profile import load_sim_profile
     from sim.scene import load_scene
 
     meta = log.metadata

@@ -32,9 +32,9 @@ from typing import Any
 import zmq
 
 from flight.config import ConfigError
+from flight.faults import Fault, FaultError, FaultSchedule, describe_faults, parse_fault
 from flight.hardware_profile import SITL_PROFILE, FlightProfile, load_flight_profile
-from sim.faults import Fault, FaultError, FaultSchedule, describe_faults, parse_fault
-from sim.profile import DEFAULT_PROFILE, load_sim_profile
+from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from sim.scene import load_scene
 from sim.sitl.aideck import CameraSettings
 from sim.sitl.natnet import MocapSettings

@@ -36,9 +36,9 @@ import pybullet as p
 import zmq
 
 from flight.camera_config import CameraConfig
+from flight.faults import FaultSchedule
 from flight.types import Pose
 from sim.camera import SimCamera
-from sim.faults import FaultSchedule
 from sim.scene import Scene, build_scene
 from sim.sitl.bus import CAMERA, TRUTH, Truth, drain, subscriber
 from sim.sitl.crtp import compress_quaternion

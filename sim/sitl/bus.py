@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import zmq
 
-from sim.faults import Fault, FaultSchedule
+from flight.faults import Fault, FaultSchedule
 
 TRUTH, FAULT, CAMERA = b"truth", b"fault", b"camera"
 _TRUTH_FORMAT = "<13d"

@@ -26,8 +26,8 @@ from typing import Any, Literal
 import numpy as np
 import zmq
 
+from flight.faults import FaultSchedule
 from flight.frames import quat_multiply
-from sim.faults import FaultSchedule
 from sim.sitl.bus import TRUTH, Truth, drain, subscriber
 
 NAT_CONNECT, NAT_SERVERINFO, NAT_REQUEST_MODELDEF, NAT_MODELDEF, NAT_FRAMEOFDATA = 0, 1, 4, 5, 7

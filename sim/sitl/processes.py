@@ -7,7 +7,7 @@ import signal
 from collections.abc import Callable
 from multiprocessing.synchronize import Event
 
-from sim.faults import Fault, FaultSchedule
+from flight.faults import Fault, FaultSchedule
 from sim.scene import load_scene
 from sim.sitl.aideck import AiDeckStreamer, CameraSettings
 from sim.sitl.natnet import MocapSettings, NatNetServer

@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 import zmq
 
+from flight.faults import FaultSchedule
 from flight.types import FullStateSetpoint
-from sim.faults import FaultSchedule
 from sim.sitl.crtp import MAX_PAYLOAD_BYTES, Packet, Port, decompress_quaternion
 from sim.sitl.firmware import SUPERVISOR_BITS, SimFirmware
 from sim.sitl.toc import LOG_FORMATS, LOG_TOC, PARAM_DEFAULTS, PARAM_TOC, Toc

@@ -20,10 +20,10 @@ import numpy as np
 import pybullet as p
 import zmq
 
+from flight.faults import FaultError, FaultSchedule, parse_fault
 from flight.frames import quat_to_yaw
-from sim.faults import FaultError, FaultSchedule, parse_fault
+from flight.sim_profile import SimProfile
 from sim.physics import Physics
-from sim.profile import SimProfile
 from sim.scene import Scene, build_scene
 from sim.sitl.battery import Battery
 from sim.sitl.bus import CAMERA, FAULT, TRUTH, Truth

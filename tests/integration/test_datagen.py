@@ -4,12 +4,16 @@ and labelling a folder again offline (``tools.relabel``)."""
 from __future__ import annotations
 
 import shutil
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from flight.sim_profile import DEFAULT_PROFILE
 from perception.dataset import (
     EXTRA_VIEW,
     FLOWN_BY_EXPERT,
@@ -21,7 +25,6 @@ from perception.dataset import (
 )
 from perception.encoders import CompactEncoder
 from perception.model import load_model
-from sim.profile import DEFAULT_PROFILE
 from tools import relabel
 from tools.datagen import alpha, generate, main
 
@@ -272,3 +275,23 @@ def test_relabelling_links_the_feature_cache_but_not_partial_files(tmp_path: Pat
     linked = tmp_path / "out" / "features" / "enc" / "round_0" / "s"
     assert [p.name for p in linked.iterdir()] == ["000-0000-0.npy"]
     assert (linked / "000-0000-0.npy").samefile(cache / "000-0000-0.npy")
+
+
+def test_the_driver_and_an_expert_only_worker_do_not_import_torch() -> None:
+    """torch costs seconds of start-up per process: only workers that fly a network and
+    rounds that train load it."""
+    script = (
+        "import sys; from tools import datagen; from flight.sim_profile import DEFAULT_PROFILE; "
+        "datagen._init_worker(str(DEFAULT_PROFILE), {}); "
+        "datagen._fly(datagen.Flight(0, 0, 1.0, datagen._draw((sys.argv[1], 1, 0))[0], "
+        "False, None, 1, sys.argv[2])); print('torch' in sys.modules)"
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        result = subprocess.run(
+            [sys.executable, "-c", script, SCENE, folder],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    assert result.stdout.split()[-1] == "False"

@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flight.sim_profile import load_sim_profile
 from planning.astar import astar
 from planning.fields import geodesic_distance
 from sim.episodes import CATEGORIES, Episode, classify, sample_episodes
 from sim.maps import profile_maps
-from sim.profile import load_sim_profile
 from sim.scene import load_scene
 from tools.evaluate import fly_episode
 

@@ -10,12 +10,12 @@ from pathlib import Path
 import pytest
 
 from flight.failsafe import Failsafe
+from flight.sim_profile import load_sim_profile
 from flightlog.reader import read_log
 from flightlog.summary import events
 from sim import fly
 from sim.episode import run_episode
 from sim.policies import make_sim_policy
-from sim.profile import load_sim_profile
 from sim.scene import load_scene
 from tools import fault_table
 from tools.fault_table import DETECTED_AS, FAULT_AT_S, TABLE_FAULTS, spec_at
@@ -55,7 +55,7 @@ def test_a_hold_without_a_landing_time_ends_holding() -> None:
     profile = dataclasses.replace(profile, failsafe=failsafe, navigation=navigation)
     scene = load_scene("room")
     policy = make_sim_policy("direct", profile, scene, 0)
-    from sim.faults import parse_fault
+    from flight.faults import parse_fault
 
     outcome, result = run_episode(
         profile, scene, (0, 0, 1), (3, 2, 1), policy, faults=[parse_fault("camera-freeze:at=1")]

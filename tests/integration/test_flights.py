@@ -17,9 +17,9 @@ import pytest
 from flight.geofence import Geofence, GeofenceError
 from flight.loop import NavigationLoop
 from flight.policies import DirectPolicy
+from flight.sim_profile import load_sim_profile
 from flight.types import Observation, Waypoint
 from sim.episode import run_episode
-from sim.profile import load_sim_profile
 from sim.scene import load_scene
 from sim.world import SimWorld
 

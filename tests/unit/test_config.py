@@ -9,7 +9,7 @@ from typing import Literal
 import pytest
 
 from flight.config import ConfigError, load_config
-from sim.profile import DEFAULT_PROFILE, load_sim_profile
+from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from sim.scene import load_scene
 
 

@@ -14,9 +14,9 @@ import pytest
 from flight.interfaces import Camera, Clock, Policy, PoseSource, Telemetry, Vehicle
 from flight.pacing import WallClock
 from flight.policies import DirectPolicy
+from flight.sim_profile import load_sim_profile
 from flight.types import FlatState, Frame, FullStateSetpoint, Observation, Pose, VehicleState
 from sim.backends import LockstepClock
-from sim.profile import load_sim_profile
 from sim.scene import load_scene
 from sim.world import SimWorld
 

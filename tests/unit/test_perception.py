@@ -662,9 +662,9 @@ def test_normals_loss_is_zero_for_the_truth_and_ignores_invalid_pixels() -> None
 
 def test_normals_of_the_rendered_floor_match_the_camera_pitch() -> None:
     from flight.frames import matrix_to_quat
+    from flight.sim_profile import load_sim_profile
     from flight.types import Pose
     from perception.pretrain import _rotation
-    from sim.profile import load_sim_profile
     from sim.scene import load_scene
     from sim.world import SimWorld
 

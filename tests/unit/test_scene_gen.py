@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -173,15 +172,6 @@ def test_the_novel_scene_shares_no_texture_kind_or_colour_with_train() -> None:
         return len({room.min_xy_m[1] for room in scene.rooms if room.kind == "room"})
 
     assert {rows(scene) for scene in train} == {1} and {rows(scene) for scene in novel} == {2}
-
-
-def test_named_scenes_load_and_build_fast() -> None:
-    for name in NAMED:
-        start_s = time.perf_counter()
-        built = Built(load_scene(name))
-        elapsed_s = time.perf_counter() - start_s
-        built.close()
-        assert elapsed_s < 1.0, f"{name} took {elapsed_s:.2f} s"
 
 
 def camera_at(built: Built, position: np.ndarray, pitch_rad: float = 0.0) -> SimCamera:

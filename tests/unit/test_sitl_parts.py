@@ -12,9 +12,9 @@ from cflib.crazyflie.log import LogTocElement
 from cflib.crazyflie.param import ParamTocElement
 from cflib.utils.encoding import compress_quaternion as cflib_compress
 
+from flight.faults import FaultError, parse_fault
 from flight.types import VehicleState
 from planning.polynomial import Piece
-from sim.faults import FaultError, parse_fault
 from sim.sitl.battery import Battery
 from sim.sitl.crtp import Packet, compress_quaternion, decompress_quaternion
 from sim.sitl.estimator import ExternalPoseEstimator

@@ -10,7 +10,7 @@ import pybullet as p
 
 from flight.loop import NavigationLoop
 from flight.policies import make_policy
-from sim.profile import load_sim_profile
+from flight.sim_profile import load_sim_profile
 from sim.scene import load_scene
 from sim.world import CLEARANCE_HORIZON_M, SimWorld, WorldPool
 

@@ -10,7 +10,7 @@ from flight.camera_config import CameraConfig
 from flight.config import load_config
 from flight.failsafe import FailsafeConfig
 from flight.loop import NavigationConfig
-from planning.expert import ExpertConfig
+from planning.expert_config import ExpertConfig
 
 DEFAULT_PROFILE = Path(__file__).resolve().parent.parent / "configs" / "sim.yaml"
 
