@@ -23,8 +23,14 @@ from flight.interfaces import Camera, Clock, Policy, Vehicle
 from flight.pacing import Pacer, TimingReport
 from flight.types import FlatState, FullStateSetpoint, Observation, VehicleState, Waypoint
 from planning.flatness import setpoint_from_flat
-from planning.minsnap import EndCondition, MotionLimits, plan_segment, segment_duration_s
-from planning.polynomial import PiecewisePolynomial
+from planning.minsnap import (
+    EndCondition,
+    MotionLimits,
+    plan_segment,
+    plan_within_limits,
+    segment_duration_s,
+)
+from planning.polynomial import Piece, PiecewisePolynomial
 from planning.view_cone import ViewCone, clip_waypoint
 
 Outcome = Literal["reached", "collided", "timeout", "landed", "holding"]
@@ -270,7 +276,7 @@ class NavigationLoop:
                     current, current_plan = plan.sample(now_s - plan_start_s), plan
                     if verdict.action == "hold" and not holding:
                         holding = True
-                        plan, plan_start_s = self._hand_over(self._brake(current)), now_s
+                        plan, plan_start_s = self._hand_over(self._brake(current))
                         events.event(now_s, "failsafe", f"hold: {verdict.reason}", "warning")
                     elif verdict.action is None and holding:
                         holding, next_replan_s = False, now_s
@@ -284,11 +290,11 @@ class NavigationLoop:
                         pending = None
                         next_replan_s = (asked_s if adopted else now_s) + config.replan_period_s
                         if adopted is None:
-                            plan, plan_start_s = self._hand_over(self._brake(current)), now_s
+                            plan, plan_start_s = self._hand_over(self._brake(current))
                         else:
                             observation, decision = adopted
                             decisions.append(decision)
-                            plan, plan_start_s = self._hand_over(decision.plan), now_s
+                            plan, plan_start_s = self._hand_over(decision.plan)
                             holding = False
                             if observer is not None:
                                 observer.decision(observation, decision)
@@ -334,11 +340,13 @@ class NavigationLoop:
             inside_fence=None if fence is None else fence.contains_path(np.asarray(track)[:, 1:]),
         )
 
-    def _hand_over(self, plan: PiecewisePolynomial) -> PiecewisePolynomial:
-        """Give a new plan to the plan sink, if the vehicle flies plans itself."""
+    def _hand_over(self, plan: PiecewisePolynomial) -> tuple[PiecewisePolynomial, float]:
+        """Give a new plan to the plan sink, if the vehicle flies plans itself; the plan
+        and when it starts: once the sink returns, as the firmware times an uploaded plan
+        from its start packet, not from before the upload."""
         if self._plan_sink is not None:
             self._plan_sink(plan)
-        return plan
+        return plan, self._clock.now_s()
 
     def _event(self, now_s: float, kind: str, detail: str, level: str = "info") -> None:
         self._active_events.event(now_s, kind, detail, level)
@@ -440,7 +448,7 @@ class NavigationLoop:
         target = proposal.target_world
         near_goal = np.linalg.norm(target[:3] - goal) <= self._config.goal_tolerance_m
         end = EndCondition.REST if near_goal else self._config.end_condition
-        duration_s = segment_duration_s(start, target, self._config.limits, end)
+        durations, coeffs = plan_within_limits(start, target[None], self._config.limits, end)
         return Decision(
             stamp_s=proposal.stamp_s,
             policy=self._policy.name,
@@ -448,7 +456,7 @@ class NavigationLoop:
             clipped=proposal.clipped,
             turn_in_place=proposal.turn_in_place,
             target_world=target,
-            plan=plan_segment(start, target, duration_s, end),
+            plan=PiecewisePolynomial((Piece(float(durations[0]), coeffs[0]),)),
             policy_latency_ms=proposal.latency_ms,
         )
 
@@ -481,9 +489,8 @@ class NavigationLoop:
     def _stop_moving(self, start: FlatState, track: list[list[float]]) -> None:
         """Brake to rest from ``start`` on the plan: every landing starts at rest (the
         high-level commander's landing from a moving start overshoots)."""
-        brake = self._hand_over(self._brake(start))
+        brake, begin_s = self._hand_over(self._brake(start))
         pacer = Pacer(self._clock, self._config.setpoint_rate_hz)
-        begin_s = self._clock.now_s()
         while (now_s := pacer.next_tick()) < begin_s + brake.duration_s:
             setpoint = setpoint_from_flat(brake.sample(now_s - begin_s))
             if self._plan_sink is None:

@@ -37,7 +37,7 @@ from flight.types import FlatState, Observation, Waypoint
 from planning.astar import NoPathError, astar
 from planning.expert_config import ExpertConfig
 from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField, optimal_heading_rad
-from planning.minsnap import EndCondition, MotionLimits, plan_segments, segment_durations_s
+from planning.minsnap import EndCondition, MotionLimits, plan_within_limits
 from planning.occupancy import OccupancyGrid
 from planning.polynomial import derivative_basis
 from planning.slope_paths import SlopeLimitedPaths, slope_limited_paths
@@ -165,8 +165,7 @@ class ExpertPolicy:
     def score(self, start: FlatState, targets: np.ndarray, field: ScalarField) -> CandidateScores:
         """Plan and score candidate targets ``[x, y, z, yaw]`` (N, 4), world frame."""
         config = self._config
-        durations = segment_durations_s(start, targets, self._limits, self._end)
-        coeffs = plan_segments(start, targets, durations, self._end)
+        durations, coeffs = plan_within_limits(start, targets, self._limits, self._end)
         basis = derivative_basis(durations[:, None] * self._unit_times[None, :], 0)  # (N, K, 8)
         samples = np.einsum("nkc,nac->nka", basis, coeffs)  # (N, K, 4)
         points = samples[..., :3].reshape(-1, 3)

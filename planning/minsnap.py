@@ -382,7 +382,35 @@ def _limit_ratio(
 def segment_durations_s(
     start: Start, waypoints: np.ndarray, limits: MotionLimits, end: EndCondition
 ) -> np.ndarray:
-    """Shortest durations (s) whose planned segments stay within ``limits``, batched.
+    """Shortest durations (s) whose planned segments stay within ``limits``, batched
+    (see :func:`_durations_within`)."""
+    return _durations_within(start, waypoints, limits, end)[0]
+
+
+def plan_within_limits(
+    start: Start, waypoints: np.ndarray, limits: MotionLimits, end: EndCondition
+) -> tuple[np.ndarray, np.ndarray]:
+    """Durations (N,) and coefficients (N, 4, 8) of segments that keep to ``limits``.
+
+    With a free end, a segment that no duration keeps within the limits (its natural end
+    velocity grows with the start's speed, so from one replanned segment to the next it
+    can run away) comes to rest at its waypoint instead.
+    """
+    durations, within = _durations_within(start, waypoints, limits, end)
+    coeffs = plan_segments(start, waypoints, durations, end)
+    if end is EndCondition.FREE and not within.all():
+        rest_durations, _ = _durations_within(start, waypoints, limits, EndCondition.REST)
+        rest = plan_segments(start, waypoints, rest_durations, EndCondition.REST)
+        durations = np.where(within, durations, rest_durations)
+        coeffs = np.where(within[:, None, None], coeffs, rest)
+    return durations, coeffs
+
+
+def _durations_within(
+    start: Start, waypoints: np.ndarray, limits: MotionLimits, end: EndCondition
+) -> tuple[np.ndarray, np.ndarray]:
+    """Shortest durations (s) whose planned segments stay within ``limits``, batched, and
+    whether each does.
 
     Approach, vectorised over the batch: an analytic first guess from the rest-to-rest
     peaks (speed 35/16 d/T, acceleration 7.51 d/T^2, yaw rate 1.5 |dyaw|/T), at least
@@ -401,7 +429,7 @@ def segment_durations_s(
         end: end condition.
 
     Returns:
-        Durations, shape (N,).
+        Durations, shape (N,), and whether each keeps to the limits.
     """
     starts, points, _ = _batch_inputs(start, waypoints, 1.0)
     distance_m = np.linalg.norm(points[:, :3] - starts[:, :3, 0], axis=-1)
@@ -445,7 +473,8 @@ def segment_durations_s(
         ok = feasible(bracketed, candidate)
         high[bracketed[ok]] = candidate[ok]
         low[bracketed[~ok]] = candidate[~ok]
-    return np.where(np.isfinite(high), high, best)
+    within = np.isfinite(high)
+    return np.where(within, high, best), within
 
 
 def segment_duration_s(

@@ -23,8 +23,8 @@ import struct
 
 import numpy as np
 
-from flight.frames import quat_to_roll_pitch_yaw, quat_to_yaw, tilt_rad
-from flight.types import FullStateSetpoint, VehicleState
+from flight.frames import quat_to_roll_pitch_yaw, quat_to_yaw, tilt_rad, wrap_angle
+from flight.types import FlatState, FullStateSetpoint, VehicleState
 from planning.polynomial import N_COEFFS, Piece, PiecewisePolynomial
 from sim.backends import TUMBLE_TILT_RAD
 from sim.commander import CommanderMode
@@ -339,17 +339,9 @@ class SimFirmware:
         if reverse:
             pieces = [Piece(piece.duration_s, _reversed(piece)) for piece in reversed(pieces)]
         plan = PiecewisePolynomial(tuple(pieces))
-        start = self.commander.high_level_start(now_s, self._estimate)
-        shift = np.zeros(4)
-        first = plan.evaluate(0.0)
         if relative:
-            shift[:3] = start.position_m - first[:3]
-        if relative_yaw:
-            shift[3] = start.yaw_rad - first[3]
-        if shift.any():
-            plan = PiecewisePolynomial(
-                tuple(Piece(p.duration_s, _shifted(p.coeffs, shift)) for p in plan.pieces)
-            )
+            start = self.commander.high_level_start(now_s, self._estimate)
+            plan = relative_plan(plan, start, relative_yaw and not reverse)
         self.commander.fly_plan(plan, now_s)
 
     def write_memory(self, address: int, data: bytes) -> int:
@@ -463,7 +455,26 @@ def _reversed(piece: Piece) -> np.ndarray:
     return np.array(rows)
 
 
-def _shifted(coeffs: np.ndarray, shift: np.ndarray) -> np.ndarray:
-    shifted = np.array(coeffs)
-    shifted[:, 0] += shift
-    return shifted
+def relative_plan(
+    plan: PiecewisePolynomial, start: FlatState, relative_yaw: bool
+) -> PiecewisePolynomial:
+    """A trajectory started with ``relative`` as the firmware's planner moves it
+    (``plan_start_trajectory``, ``traj_eval_transform``): shifted by the start minus the
+    trajectory's own first point ``p0``, and with ``relative_yaw`` first turned about the
+    trajectory's origin (not about ``p0``) by the shortest angle from its first yaw to the
+    start's, its yaw raised by that angle: ``p(t) -> R p(t) + start - p0``. The firmware
+    turns position, velocity and acceleration but not jerk; turning the polynomial turns
+    every derivative. A reversed trajectory is never turned (the caller passes False)."""
+    first = plan.evaluate(0.0)
+    turn_rad = float(wrap_angle(start.yaw_rad - wrap_angle(first[3]))) if relative_yaw else 0.0
+    cos, sin = math.cos(turn_rad), math.sin(turn_rad)
+    shift = np.append(start.position_m - first[:3], turn_rad)
+    pieces = []
+    for piece in plan.pieces:
+        x, y = piece.coeffs[0], piece.coeffs[1]
+        coeffs = np.array(piece.coeffs)
+        coeffs[0] = cos * x - sin * y
+        coeffs[1] = sin * x + cos * y
+        coeffs[:, 0] += shift
+        pieces.append(Piece(piece.duration_s, coeffs))
+    return PiecewisePolynomial(tuple(pieces))

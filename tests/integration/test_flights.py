@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import os
 import subprocess
@@ -19,6 +20,7 @@ from flight.loop import NavigationLoop
 from flight.policies import DirectPolicy
 from flight.sim_profile import load_sim_profile
 from flight.types import Observation, Waypoint
+from planning.polynomial import PiecewisePolynomial
 from sim.episode import run_episode
 from sim.scene import load_scene
 from sim.world import SimWorld
@@ -270,3 +272,36 @@ def test_sim_fly_refuses_bad_input_with_a_clear_error(args: list[str], message: 
     completed = run_cli("--scene", "room", *args) if args[0] != "--scene" else run_cli(*args)
     assert completed.returncode == 2
     assert message in completed.stderr
+
+
+def test_an_uploaded_plan_is_timed_from_when_its_upload_ends() -> None:
+    """With a plan sink (``vehicle.trajectory: upload``) the firmware starts each plan when
+    its start packet arrives, after the upload: the loop's next plan must begin where the
+    vehicle's commander is on the previous one, not an upload's time further along."""
+    profile = load_sim_profile()
+    upload_s = 0.2
+    handed: list[tuple[PiecewisePolynomial, float, float]] = []  # plan, upload began, started
+    with SimWorld(profile, load_scene("empty"), (0.0, 0.0, 1.0)) as world:
+        commander, clock = world.physics.commander, world.clock
+        commander.notify_setpoint_stop(clock.now_s(), world.physics.state())  # it holds
+
+        def upload(plan: PiecewisePolynomial) -> None:
+            began_s = clock.now_s()
+            clock.sleep_until_s(began_s + upload_s)  # the radio's time; the old plan flies on
+            commander.fly_plan(plan, clock.now_s())
+            handed.append((plan, began_s, clock.now_s()))
+
+        loop = NavigationLoop(
+            world.vehicle,
+            world.camera,
+            clock,
+            DirectPolicy(profile.direct_max_step_m),
+            profile.navigation,
+            [world.check],
+            plan_sink=upload,
+        )
+        result = loop.fly_to((2.0, 0.5, 1.0))
+    assert result.outcome == "reached" and len(handed) >= 3
+    for (previous, _, started_s), (plan, began_s, _) in itertools.pairwise(handed):
+        flown = previous.sample(began_s - started_s).position_m
+        assert np.linalg.norm(plan.sample(0.0).position_m - flown) < 1e-9

@@ -15,12 +15,13 @@ from planning.minsnap import (
     StartStates,
     plan_segment,
     plan_segments,
+    plan_within_limits,
     segment_duration_s,
     segment_durations_s,
     snap_cost,
     solve_segments_linear,
 )
-from planning.polynomial import derivative_basis
+from planning.polynomial import Piece, PiecewisePolynomial, derivative_basis
 
 
 def _random_starts(rng: np.random.Generator, n: int) -> StartStates:
@@ -238,3 +239,41 @@ def test_batched_durations_match_single_and_terminate_when_start_exceeds_limits(
             assert segment_duration_s(single, waypoints[i], LIMITS, end) == pytest.approx(
                 durations[i]
             )
+
+
+def _ratio_within(start: FlatState, waypoint: np.ndarray, end: EndCondition) -> tuple[float, Piece]:
+    durations, coeffs = plan_within_limits(start, waypoint[None], LIMITS, end)
+    piece = Piece(float(durations[0]), coeffs[0])
+    times = np.linspace(0.0, piece.duration_s, 2001)
+    velocity = derivative_basis(times, 1) @ piece.coeffs.T
+    accel = derivative_basis(times, 2) @ piece.coeffs.T
+    # Against the limits as the planner raises them to the start's own speed and acceleration.
+    speed = max(LIMITS.max_speed_mps, float(np.linalg.norm(start.velocity_mps)))
+    accel_limit = max(LIMITS.max_accel_mps2, float(np.linalg.norm(start.acceleration_mps2)))
+    ratio = max(
+        np.linalg.norm(velocity[:, :3], axis=1).max() / speed,
+        np.linalg.norm(accel[:, :3], axis=1).max() / accel_limit,
+        np.abs(velocity[:, 3]).max() / max(LIMITS.max_yaw_rate_radps, abs(start.yaw_rate_radps)),
+    )
+    return ratio, piece
+
+
+def test_replanned_free_ends_keep_to_the_limits_wherever_a_rest_end_could() -> None:
+    """Replanning every second from the plan being flown, as the loop does: a free end's
+    natural velocity grows with the start's speed, so without a fallback the segments ran
+    away (hundreds of times the speed limit within 300 segments)."""
+    rng = np.random.default_rng(1)
+    start = FlatState.at_rest(np.zeros(3))
+    worst = 0.0
+    for _ in range(300):
+        heading = start.yaw_rad + rng.uniform(-0.8, 0.8)
+        reach = rng.uniform(0.3, 1.3)
+        offset = [reach * math.cos(heading), reach * math.sin(heading), rng.uniform(-0.2, 0.2)]
+        waypoint = np.append(start.position_m + offset, heading)
+        ratio, piece = _ratio_within(start, waypoint, EndCondition.FREE)
+        rest_ratio, _ = _ratio_within(start, waypoint, EndCondition.REST)
+        if rest_ratio <= 1.02:  # the start allows a segment within the limits
+            assert ratio <= 1.02
+        worst = max(worst, ratio)
+        start = PiecewisePolynomial((piece,)).sample(min(1.0, piece.duration_s))
+    assert worst < 2.0

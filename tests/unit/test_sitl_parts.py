@@ -13,12 +13,12 @@ from cflib.crazyflie.param import ParamTocElement
 from cflib.utils.encoding import compress_quaternion as cflib_compress
 
 from flight.faults import FaultError, parse_fault
-from flight.types import VehicleState
-from planning.polynomial import Piece
+from flight.types import FlatState, VehicleState
+from planning.polynomial import Piece, PiecewisePolynomial
 from sim.sitl.battery import Battery
 from sim.sitl.crtp import Packet, compress_quaternion, decompress_quaternion
 from sim.sitl.estimator import ExternalPoseEstimator
-from sim.sitl.firmware import _reversed, _scaled
+from sim.sitl.firmware import _reversed, _scaled, relative_plan
 from sim.sitl.radio import receive_stamped, stamped_socket
 from sim.sitl.toc import LOG_TOC, PARAM_TOC, PARAM_TYPE_IDS, Entry, Toc
 
@@ -144,3 +144,20 @@ def test_a_datagram_is_stamped_when_it_arrived_not_when_it_was_read() -> None:
     finally:
         sender.close()
         receiver.close()
+
+
+def test_a_relative_trajectory_moves_and_turns_as_the_firmware_does() -> None:
+    # x(t) = 1 + t, yaw 0: it starts at p0 = (1, 0, 0) and flies +x.
+    coeffs = np.zeros((4, 8))
+    coeffs[0, :2] = [1.0, 1.0]
+    plan = PiecewisePolynomial((Piece(2.0, coeffs),))
+    here = FlatState.at_rest(np.array([0.0, 0.0, 1.0]), np.pi / 2)
+    shifted = relative_plan(plan, here, relative_yaw=False).sample(0.5)
+    assert shifted.position_m == pytest.approx([0.5, 0.0, 1.0])
+    assert shifted.velocity_mps == pytest.approx([1.0, 0.0, 0.0]) and shifted.yaw_rad == 0.0
+    # Turned a quarter about the trajectory's origin, then shifted by start - p0: it
+    # begins at R p0 + start - p0 = (-1, 1, 1), not at the start, and flies +y.
+    turned = relative_plan(plan, here, relative_yaw=True)
+    assert turned.sample(0.0).position_m == pytest.approx([-1.0, 1.0, 1.0])
+    assert turned.sample(0.5).velocity_mps == pytest.approx([0.0, 1.0, 0.0], abs=1e-12)
+    assert turned.sample(0.5).yaw_rad == pytest.approx(np.pi / 2)
