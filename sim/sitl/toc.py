@@ -129,6 +129,25 @@ CONTROLLER_DEFAULTS = parameter_defaults()
 _UINT16_CONTROLLER_PARAMS = ("posCtlPid.thrustBase", "posCtlPid.thrustMin")
 _INT8_CONTROLLER_PARAMS = ("pid_attitude.attFiltEn", "pid_rate.rateFiltEn")
 
+DECK_DRIVERS = (
+    "bcAI",
+    "bcColorLedBot",
+    "bcColorLedTop",
+    "bcDWM1000",
+    "bcFlow",
+    "bcFlow2",
+    "bcLedRing",
+    "bcLighthouse4",
+    "bcLoco",
+    "bcMultiranger",
+    "bcUSD",
+    "bcZRanger",
+    "bcZRanger2",
+)
+"""The deck drivers whose ``deck.NAME`` flag the simulated firmware lists, as a firmware
+built with them does: 1 for the deck attached (the AI-deck), 0 for the others. The PC
+client reads several of them when it connects (its flight, Lighthouse, Loco-positioning
+and LED tabs) and fails on a missing one."""
 PARAM_DEFAULTS: dict[str, float | int] = {
     "stabilizer.estimator": 0,  # any: the complementary filter, which ignores external poses
     "stabilizer.controller": 0,  # any: PID
@@ -149,7 +168,7 @@ PARAM_DEFAULTS: dict[str, float | int] = {
     "ring.effect": 6,
     "cpu.flash": 1024,
     "cpu.id0": 0x0031_0043,
-    "deck.bcAI": 1,
+    **{f"deck.{driver}": int(driver == "bcAI") for driver in DECK_DRIVERS},
     "firmware.revision0": 0x2A18_FC29,
     "firmware.modified": 0,
     **{
@@ -191,7 +210,7 @@ PARAM_TOC = Toc(
         *_entries("ring", "uint8", "effect"),
         *_entries("cpu", "uint16", "flash", read_only=True),
         *_entries("cpu", "uint32", "id0", read_only=True),
-        *_entries("deck", "uint8", "bcAI", read_only=True),
+        *_entries("deck", "uint8", " ".join(DECK_DRIVERS), read_only=True),
         *_entries("firmware", "uint32", "revision0", read_only=True),
         *_entries("firmware", "uint8", "modified", read_only=True),
     ),

@@ -20,7 +20,7 @@ from sim.sitl.crtp import Packet, compress_quaternion, decompress_quaternion
 from sim.sitl.estimator import ExternalPoseEstimator
 from sim.sitl.firmware import _reversed, _scaled, relative_plan
 from sim.sitl.radio import receive_stamped, stamped_socket
-from sim.sitl.toc import LOG_TOC, PARAM_TOC, PARAM_TYPE_IDS, Entry, Toc
+from sim.sitl.toc import LOG_TOC, PARAM_DEFAULTS, PARAM_TOC, PARAM_TYPE_IDS, Entry, Toc
 
 
 def test_toc_elements_parse_in_cflib_with_their_names_types_and_access() -> None:
@@ -161,3 +161,11 @@ def test_a_relative_trajectory_moves_and_turns_as_the_firmware_does() -> None:
     assert turned.sample(0.0).position_m == pytest.approx([-1.0, 1.0, 1.0])
     assert turned.sample(0.5).velocity_mps == pytest.approx([0.0, 1.0, 0.0], abs=1e-12)
     assert turned.sample(0.5).yaw_rad == pytest.approx(np.pi / 2)
+
+
+def test_the_param_toc_lists_every_deck_flag_the_pc_client_reads() -> None:
+    names = {entry.full_name: entry for entry in PARAM_TOC.entries}
+    for deck in ("bcZRanger", "bcZRanger2", "bcFlow", "bcFlow2", "bcLighthouse4", "bcLedRing"):
+        entry = names[f"deck.{deck}"]
+        assert entry.ctype == "uint8" and entry.read_only and PARAM_DEFAULTS[f"deck.{deck}"] == 0
+    assert PARAM_DEFAULTS["deck.bcAI"] == 1
