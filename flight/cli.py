@@ -11,8 +11,27 @@ from typing import Any, NoReturn
 from flight.atomic_write import atomic_write
 
 
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """The description as written (a module's docstring), and each option's default after
+    its help unless the help already says it or there is none to say."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if not action.option_strings or default is None or default is False:
+            return text
+        if default is argparse.SUPPRESS:
+            return text
+        return text if "default" in text else f"{text} (default: %(default)s)"
+
+
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse whose errors are one line, ``PROG: error: MESSAGE`` (usage is in --help)."""
+    """argparse whose errors are one line, ``PROG: error: MESSAGE`` (usage is in --help),
+    and whose help shows every option's default (:class:`HelpFormatter`)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")

@@ -84,13 +84,21 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = ArgumentParser(
         prog="python -m flight.fly",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--goal", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"))
+    parser.add_argument(
+        "--goal",
+        nargs=3,
+        type=float,
+        required=True,
+        metavar=("X", "Y", "Z"),
+        help="where to fly, in the mocap (world) frame, metres",
+    )
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="flight profile YAML")
     parser.add_argument("--uri", help="Crazyflie URI (overrides radio.uri)")
     parser.add_argument("--model", type=Path, help="model file (overrides perception.model)")
-    parser.add_argument("--policy", default="learned", choices=POLICIES)
+    parser.add_argument(
+        "--policy", default="learned", choices=POLICIES, help="who proposes the waypoints"
+    )
     parser.add_argument("--dry-run", action="store_true", help="connect and check, do not arm")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the outcome as JSON")
     parser.add_argument("--log", type=Path, metavar="PATH", help="record the flight (MCAP)")

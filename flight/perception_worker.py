@@ -13,7 +13,6 @@ and ``latency_ms``, the model's ``model_sha256`` for a ping, or ``error``.
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -28,6 +27,7 @@ from zmq.auth.thread import ThreadAuthenticator
 from zmq.utils.monitor import recv_monitor_message
 
 from flight.child_process import first_line
+from flight.cli import ArgumentParser
 from flight.faults import Fault, FaultError, parse_fault
 from flight.types import Observation, Waypoint
 from flight.worker_keys import KeysError, client_keys, is_loopback, make_keys, server_keys
@@ -247,7 +247,7 @@ class WorkerProcess:
 
 def main(argv: list[str] | None = None) -> int:
     """Serve until interrupted."""
-    parser = argparse.ArgumentParser(prog="python -m flight.perception_worker", description=__doc__)
+    parser = ArgumentParser(prog="python -m flight.perception_worker", description=__doc__)
     parser.add_argument("--bind", default="tcp://127.0.0.1:5560", help="ZeroMQ endpoint to bind")
     parser.add_argument("--model", type=Path, help="model file (default: the shipped one)")
     parser.add_argument(

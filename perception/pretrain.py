@@ -20,7 +20,6 @@ refused.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from collections.abc import Callable
@@ -376,21 +375,22 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(
         prog="python -m perception.pretrain",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--scenes", nargs="+", default=["train"], help="scene sets or names")
     parser.add_argument("--views", type=at_least(1), default=4000, help="views per scene")
-    parser.add_argument("--epochs", type=at_least(1), default=8)
+    parser.add_argument("--epochs", type=at_least(1), default=8, help="passes over the views")
     parser.add_argument(
         "--repaint",
         type=fraction(),
         default=0.75,
         help="fraction of views shown in random looks (sim.appearance)",
     )
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=at_least(1), default=2)
+    parser.add_argument("--seed", type=int, default=0, help="seed of the views and the training")
+    parser.add_argument("--workers", type=at_least(1), default=2, help="render processes")
     parser.add_argument("--out", type=Path, default=Path("runs/pretrain"), help="work folder")
-    parser.add_argument("--encoder-out", type=Path, default=DEFAULT_ENCODER)
+    parser.add_argument(
+        "--encoder-out", type=Path, default=DEFAULT_ENCODER, help="where the encoder is written"
+    )
     add_ray_argument(parser)
     args = parser.parse_args(argv)
     try:

@@ -31,7 +31,6 @@ small real dataset (3,803 samples, seeds 0-2) the kept validation MSE is 0.0986,
 
 from __future__ import annotations
 
-import argparse
 import copy
 import csv
 import hashlib
@@ -653,7 +652,6 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(
         prog="python -m perception.train",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument(
         "--data", type=Path, nargs="+", required=True, help="tools.datagen output folder(s)"
@@ -671,8 +669,12 @@ def main(argv: list[str] | None = None) -> int:
         default=DEFAULT_ENCODER,
         help="encoder checkpoint (for taskonomy_normals the visualpriors normal encoder file)",
     )
-    parser.add_argument("--epochs", type=at_least(1), default=40)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--epochs", type=at_least(1), default=40, help="most passes over the data (early stop)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the split, the batches and the weights"
+    )
     parser.add_argument(
         "--val-fraction",
         type=fraction(closed=False),

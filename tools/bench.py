@@ -21,13 +21,12 @@ Benchmarks:
 
 from __future__ import annotations
 
-import argparse
 import inspect
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from flight.cli import write_json
+from flight.cli import ArgumentParser, write_json
 from sim.batch import RayMissingError
 from tools import (
     bench_datagen,
@@ -58,12 +57,11 @@ BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
 
 def main(argv: list[str] | None = None) -> int:
     """Run the named benchmark, print its figures and optionally write them as JSON."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m tools.bench",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("name", choices=sorted(BENCHMARKS))
+    parser.add_argument("name", choices=sorted(BENCHMARKS), help="the benchmark to run")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the figures as JSON")
     args, rest = parser.parse_known_args(argv)
     run = BENCHMARKS[args.name]

@@ -480,15 +480,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = ArgumentParser(
         prog="python -m tools.datagen",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--scenes", nargs="+", default=["train"], help="scene sets or names")
     parser.add_argument(
         "--samples", type=at_least(1), default=20_000, help="samples per scene, over all rounds"
     )
     parser.add_argument("--out", type=Path, required=True, help="data folder")
-    parser.add_argument("--workers", type=at_least(1), default=2)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=at_least(1), default=2, help="flight processes")
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the episodes, the looks and the views"
+    )
     parser.add_argument(
         "--rounds", type=at_least(1), default=4, help="DAgger rounds (alpha 1 to 0)"
     )
@@ -542,7 +543,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help=f"texture kinds of the random looks (default: the training style's; "
         f"allowed: {', '.join(REPAINT_KINDS)})",
     )
-    parser.add_argument("--config", type=Path, default=DEFAULT_PROFILE)
+    parser.add_argument(
+        "--config", type=Path, default=DEFAULT_PROFILE, help="simulated-flight profile YAML"
+    )
     add_ray_argument(parser)
     return parser.parse_args(argv)
 

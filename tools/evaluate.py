@@ -220,9 +220,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = ArgumentParser(
         prog="python -m tools.evaluate",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--policy", default="expert", choices=SIM_POLICY_NAMES)
+    parser.add_argument(
+        "--policy", default="expert", choices=SIM_POLICY_NAMES, help="who proposes the waypoints"
+    )
     parser.add_argument(
         "--scenes",
         nargs="+",
@@ -230,9 +231,21 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="scene sets (train, novel), scene names or YAML paths",
     )
     parser.add_argument("--episodes", type=at_least(1), default=200, help="episodes in all")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=at_least(1), default=os.cpu_count() or 1)
-    parser.add_argument("--config", type=Path, default=DEFAULT_PROFILE)
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the episodes drawn (a seed gives the same episodes)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=at_least(1),
+        default=os.cpu_count() or 1,
+        help="flight processes (default: one per CPU)",
+    )
+    parser.add_argument(
+        "--config", type=Path, default=DEFAULT_PROFILE, help="simulated-flight profile YAML"
+    )
     parser.add_argument(
         "--model", type=Path, help="model file of the learned policy (default: the shipped one)"
     )

@@ -285,12 +285,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = ArgumentParser(
         prog="python -m tools.fault_table",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--episodes", type=at_least(1), default=10, help="episodes per fault")
     parser.add_argument("--scenes", default="train", help="scene set or name (in process)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--policy", default="learned", choices=("learned", "expert", "direct"))
+    parser.add_argument("--seed", type=int, default=0, help="seed of the episodes drawn")
+    parser.add_argument(
+        "--policy",
+        default="learned",
+        choices=("learned", "expert", "direct"),
+        help="who proposes the waypoints",
+    )
     parser.add_argument("--model", type=Path, help="model file (default: the shipped one)")
     parser.add_argument("--sitl", action="store_true", help="fly flight.fly through sim.sitl")
     parser.add_argument(

@@ -24,7 +24,13 @@ EXTRA_STYLES = ("train", "enfilade")
 def main(argv: list[str] | None = None) -> int:
     """Write the scene files and report which changed."""
     parser = ArgumentParser(prog="python -m tools.make_scenes", description=__doc__)
-    parser.add_argument("--extra", nargs=2, type=int, metavar=("FIRST", "LAST"))
+    parser.add_argument(
+        "--extra",
+        nargs=2,
+        type=int,
+        metavar=("FIRST", "LAST"),
+        help="write the extra training scenes FIRST to LAST (into --out) instead",
+    )
     parser.add_argument("--out", type=Path, help="folder of the --extra scenes")
     parser.add_argument(
         "--style",

@@ -9,12 +9,13 @@ p-value of those pairs; ``--json PATH`` writes the same.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
 from pathlib import Path
 from typing import Any
+
+from flight.cli import ArgumentParser
 
 
 class UnpairedReportsError(ValueError):
@@ -66,7 +67,7 @@ def mcnemar_p(only_first: int, only_second: int) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     """Compare two reports and print the result."""
-    parser = argparse.ArgumentParser(prog="python -m tools.paired", description=__doc__)
+    parser = ArgumentParser(prog="python -m tools.paired", description=__doc__)
     parser.add_argument("first", type=Path, help="an evaluation report (tools.evaluate --json)")
     parser.add_argument("second", type=Path, help="another of the same episodes")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the comparison")

@@ -296,7 +296,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = ArgumentParser(
         prog="python -m tools.pipeline",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--out", type=Path, required=True, help="run folder (runs/NAME)")
     parser.add_argument("--config", type=Path, default=DEFAULT_RECIPE, help="recipe file")

@@ -24,10 +24,18 @@ from flight.preflight import CheckResult, format_table
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = ArgumentParser(prog="python -m tools.preflight", description=__doc__)
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="flight profile YAML")
-    parser.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "Z"))
+    parser.add_argument(
+        "--goal",
+        nargs=3,
+        type=float,
+        metavar=("X", "Y", "Z"),
+        help="the goal to check against the geofence, world frame, metres",
+    )
     parser.add_argument("--uri", help="Crazyflie URI (overrides radio.uri)")
     parser.add_argument("--model", type=Path, help="model file (overrides perception.model)")
-    parser.add_argument("--policy", default="learned", choices=POLICIES)
+    parser.add_argument(
+        "--policy", default="learned", choices=POLICIES, help="who proposes the waypoints"
+    )
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the checks as JSON")
     return parser.parse_args(argv)
 

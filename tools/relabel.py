@@ -16,7 +16,6 @@ Resumable: a flight is done if and only if its file exists in ``--out``.
 
 from __future__ import annotations
 
-import argparse
 import multiprocessing
 import os
 import shutil
@@ -160,14 +159,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(
         prog="python -m tools.relabel",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--data", type=Path, required=True, help="tools.datagen output folder")
     parser.add_argument("--out", type=Path, required=True, help="folder for the relabelled data")
     parser.add_argument(
         "--config", type=Path, default=DEFAULT_PROFILE, help="sim profile whose expert labels"
     )
-    parser.add_argument("--workers", type=at_least(1), default=2)
+    parser.add_argument("--workers", type=at_least(1), default=2, help="labelling processes")
     args = parser.parse_args(argv)
     if args.out.resolve() == args.data.resolve():
         print("error: --out must be another folder than --data", file=sys.stderr)

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from flight.cli import write_json
+from flight.cli import ArgumentParser, write_json
 from flight.frames import wrap_angle
 from flight.types import Observation, Waypoint
 from flightlog.messages import decode_image, stamp_key
@@ -166,10 +166,9 @@ def resimulate(log: FlightLog) -> dict[str, Any]:
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     """Command-line arguments (``recover`` is handled before these)."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m tools.replay",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("log", type=Path, help="flight log (.mcap)")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the result as JSON")
@@ -231,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _recover(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m tools.replay recover",
         description="Rewrite a flight log cut short by a crash (no footer) into a valid, "
         "indexed MCAP file, keeping every complete record.",

@@ -10,13 +10,12 @@ rows with the paper's figures beside them.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 from typing import Any
 
-from flight.cli import write_json
+from flight.cli import ArgumentParser, write_json
 from sim.episodes import CATEGORIES
 
 PAPER_SUCCESS = {"expert": 1.00, "learned train": 0.93, "learned novel": 0.76}
@@ -109,7 +108,7 @@ def _filtered_cell(figures: dict[str, Any] | None) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Print the table; exit 2 when a report cannot be read."""
-    parser = argparse.ArgumentParser(prog="python -m tools.table1", description=__doc__)
+    parser = ArgumentParser(prog="python -m tools.table1", description=__doc__)
     parser.add_argument("reports", nargs="+", type=Path, help="tools.evaluate JSON reports")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the rows as JSON")
     args = parser.parse_args(argv)

@@ -31,6 +31,7 @@ from typing import Any
 
 import zmq
 
+from flight.cli import ArgumentParser
 from flight.config import ConfigError
 from flight.faults import Fault, FaultError, FaultSchedule, describe_faults, parse_fault
 from flight.hardware_profile import SITL_PROFILE, FlightProfile, load_flight_profile
@@ -46,39 +47,65 @@ GIL_SWITCH_INTERVAL_S = 0.0005
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m sim.sitl",
         description=__doc__,
         epilog="faults (--fault, repeatable; also at run time through the control socket):\n"
         + describe_faults(),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--config", type=Path, default=SITL_PROFILE, help="flight profile YAML")
-    parser.add_argument("--scene", default="lab", help="scene name or YAML path (default lab)")
-    parser.add_argument("--start", nargs=2, type=float, default=(0.0, 0.0), metavar=("X", "Y"))
+    parser.add_argument("--scene", default="lab", help="scene name or YAML path")
+    parser.add_argument(
+        "--start",
+        nargs=2,
+        type=float,
+        default=(0.0, 0.0),
+        metavar=("X", "Y"),
+        help="where the vehicle stands on the floor, world frame, metres",
+    )
     parser.add_argument("--yaw", type=float, default=0.0, help="start heading, degrees")
     parser.add_argument("--seed", type=int, default=0, help="seed of the noise and the drift")
     parser.add_argument("--profile", type=Path, default=DEFAULT_PROFILE, help="vehicle and physics")
-    parser.add_argument("--bus-port", type=int, default=19870)
-    parser.add_argument("--control-port", type=int, default=19871)
+    parser.add_argument(
+        "--bus-port", type=int, default=19870, help="TCP port of the state bus (ZeroMQ)"
+    )
+    parser.add_argument(
+        "--control-port", type=int, default=19871, help="TCP port of the control socket (ZeroMQ)"
+    )
     parser.add_argument(
         "--frames-port", type=int, default=19872, help="mocap send times, for the link figures"
     )
     parser.add_argument(
         "--auto-arm", action="store_true", help="arm by itself (firmware without required arming)"
     )
-    parser.add_argument("--mocap-rate-hz", type=float, default=120.0)
-    parser.add_argument("--mocap-noise-mm", type=float, default=0.3)
-    parser.add_argument("--mocap-latency-ms", type=float, default=4.0)
-    parser.add_argument("--mocap-dropout-percent", type=float, default=0.0)
-    parser.add_argument("--mocap-up-axis", choices=("z", "y"), default="z")
-    parser.add_argument("--camera-rate-hz", type=float, default=10.0)
-    parser.add_argument("--camera-format", choices=("jpeg", "raw"), default="jpeg")
-    parser.add_argument("--jpeg-quality", type=int, default=80)
+    parser.add_argument("--mocap-rate-hz", type=float, default=120.0, help="mocap frame rate")
+    parser.add_argument(
+        "--mocap-noise-mm", type=float, default=0.3, help="mocap position noise (std, mm)"
+    )
+    parser.add_argument(
+        "--mocap-latency-ms", type=float, default=4.0, help="mocap frame latency (ms)"
+    )
+    parser.add_argument(
+        "--mocap-dropout-percent", type=float, default=0.0, help="mocap frames lost (%%)"
+    )
+    parser.add_argument(
+        "--mocap-up-axis", choices=("z", "y"), default="z", help="the mocap's up axis (Motive: y)"
+    )
+    parser.add_argument("--camera-rate-hz", type=float, default=10.0, help="AI-deck frame rate")
+    parser.add_argument(
+        "--camera-format", choices=("jpeg", "raw"), default="jpeg", help="AI-deck frame encoding"
+    )
+    parser.add_argument("--jpeg-quality", type=int, default=80, help="AI-deck JPEG quality (0-100)")
     parser.add_argument("--camera-noise", type=float, default=2.0, help="grey levels (std)")
     parser.add_argument("--no-mocap", action="store_true", help="serve no OptiTrack stand-in")
     parser.add_argument("--no-camera", action="store_true", help="serve no AI-deck stand-in")
-    parser.add_argument("--fault", action="append", default=[], metavar="SPEC")
+    parser.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="inject a fault, KIND[:key=value,...] (flight.faults; repeatable)",
+    )
     return parser.parse_args(argv)
 
 

@@ -62,3 +62,29 @@ def test_the_rule_finds_an_unsafe_load() -> None:
     source = "import torch\ntorch.load(p)\ntorch.load(p, weights_only=False)\n"
     source += "torch.load(p, weights_only=True)\n"
     assert _unsafe_torch_loads(source) == [2, 3]
+
+
+def _options_without_help(source: str) -> list[int]:
+    """Lines of ``add_argument`` calls that give no ``help``."""
+    return [
+        node.lineno
+        for node in ast.walk(ast.parse(source))
+        if isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Attribute)
+        and node.func.attr == "add_argument"
+        and not any(keyword.arg == "help" for keyword in node.keywords)
+    ]
+
+
+def test_every_command_line_option_has_help() -> None:
+    found = {
+        str(path.relative_to(ROOT)): lines
+        for path in _python_files()
+        if "tests" not in path.parts and (lines := _options_without_help(path.read_text()))
+    }
+    assert found == {}
+
+
+def test_the_help_check_finds_an_option_without_help() -> None:
+    source = "parser.add_argument('--seed', type=int)\nparser.add_argument('--out', help='x')\n"
+    assert _options_without_help(source) == [1]

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+
 """Write tests/data/firmware_controllers.json from the firmware harness.
 
     python3 tools/firmware_table/make_table.py --harness BUILD_DIR/harness \
@@ -1431,9 +1432,9 @@ def dump(doc):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--harness", required=True)
-    ap.add_argument("--commit", required=True)
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--harness", required=True, help="the built firmware harness")
+    ap.add_argument("--commit", required=True, help="the firmware commit it was built from")
+    ap.add_argument("--out", required=True, help="the table (JSON) to write")
     args = ap.parse_args()
 
     consts, config, build, defaults = harness_info(args.harness)
