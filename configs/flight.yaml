@@ -4,8 +4,8 @@
 version: 1
 radio:
   uri: radio://0/80/2M/E7E7E7E7E7  # cfclient's scan shows yours
-  connect_timeout_s: 10.0
-  connect_attempts: 3
+  connect_timeout_s: 4.0           # an answer (and the TOCs, cached after the first) in this
+  connect_attempts: 1
 mocap:
   system: optitrack
   host: 192.168.1.100              # the Motive PC (an IPv4 address, not a name)

@@ -17,10 +17,12 @@ the firmware reads them as mrad/s, so rates are handed to cflib in rad/s.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import cflib.crtp
@@ -29,6 +31,7 @@ from cflib.crazyflie import Crazyflie
 from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.mem import MemoryElement, Poly4D
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
+from cflib.drivers import crazyradio
 
 from flight.cache import cache_root
 from flight.hardware_profile import RadioConfig, VehicleSetup
@@ -109,6 +112,8 @@ class CrazyflieVehicle:
         """
         radio = self._radio
         cflib.crtp.init_drivers()
+        if radio.uri.startswith("radio://"):
+            _check_dongle(radio.uri)
         for attempt in range(1, radio.connect_attempts + 1):
             scf = SyncCrazyflie(radio.uri, cf=Crazyflie(rw_cache=_cache_dir()))
             opened: list[BaseException | None] = []
@@ -130,10 +135,13 @@ class CrazyflieVehicle:
                 self._scf = scf
                 break
             scf.close_link()
-            why = f"{opened[0]}" if opened else f"no answer in {radio.connect_timeout_s} s"
             if attempt == radio.connect_attempts:
+                failure = opened[0] if opened else None
+                why = "no answer" if failure is None else _first_line(failure)
                 raise CrazyflieError(
-                    f"could not connect to {radio.uri} after {attempt} attempts: {why}"
+                    f"no connection to {radio.uri} in {attempt} x {radio.connect_timeout_s} s "
+                    f"({why}): is the Crazyflie on, and is radio.uri its channel, rate and "
+                    "address?"
                 )
         self._set_up()
 
@@ -379,6 +387,40 @@ class CrazyflieVehicle:
         with self._lock:
             stamp = self._latest.health_stamp_s
         return float("inf") if stamp < 0 else self._now_s() - stamp
+
+
+def _check_dongle(uri: str) -> None:
+    """Fail at once, with what to check, when no Crazyradio can be opened (cflib would
+    try and log a traceback on every connection attempt)."""
+    try:
+        serials = crazyradio.get_serials()
+    except Exception as error:  # pyusb's: no backend, or the device may not be read
+        raise CrazyflieError(
+            f"a Crazyradio for {uri} cannot be opened ({_first_line(error)}): may this user "
+            "open it (Bitcraze's udev rules for the Crazyradio)?"
+        ) from None
+    if not serials:
+        raise CrazyflieError(f"no Crazyradio dongle found for {uri}: is it plugged in?")
+
+
+def keep_cflib_logs(debug: bool) -> Path:
+    """Send cflib's own log lines (a warning with a traceback on every failed connection)
+    to a file instead of the terminal, or with ``debug`` to the terminal too; the file."""
+    path = cache_root() / "cflib.log"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    logger = logging.getLogger("cflib")
+    logger.propagate = debug
+    if not any(isinstance(h, logging.FileHandler) for h in logger.handlers):
+        handler = logging.FileHandler(path)
+        handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
+        logger.addHandler(handler)
+    logger.setLevel(logging.DEBUG if debug else logging.INFO)
+    return path
+
+
+def _first_line(error: BaseException) -> str:
+    """An exception's message up to its first line break (cflib's carry tracebacks)."""
+    return str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
 
 
 def _cache_dir() -> str:

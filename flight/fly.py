@@ -41,7 +41,7 @@ from flight.camera import (
 from flight.camera_config import CameraConfig
 from flight.cli import ArgumentParser, write_json
 from flight.config import ConfigError
-from flight.crazyflie import CrazyflieError, CrazyflieVehicle
+from flight.crazyflie import CrazyflieError, CrazyflieVehicle, keep_cflib_logs
 from flight.events import EventLog
 from flight.hardware_profile import FlightProfile, load_flight_profile
 from flight.health import HardwareProbes
@@ -60,8 +60,8 @@ from flightlog.recorder import FlightRecorder
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "flight.yaml"
 REPO_ROOT = DEFAULT_CONFIG.parent.parent
 POLICIES = ("learned", "direct")
-FIRST_FRAME_TIMEOUT_S = 10.0
-FIRST_POSE_TIMEOUT_S = 5.0
+FIRST_FRAME_TIMEOUT_S = 4.0
+FIRST_POSE_TIMEOUT_S = 4.0
 GIL_SWITCH_INTERVAL_S = 0.0005
 TELEMETRY_LOG_PERIOD_S = 0.1
 
@@ -102,6 +102,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--dry-run", action="store_true", help="connect and check, do not arm")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the outcome as JSON")
     parser.add_argument("--log", type=Path, metavar="PATH", help="record the flight (MCAP)")
+    parser.add_argument(
+        "--debug", action="store_true", help="print cflib's own log on the terminal too"
+    )
     return parser.parse_args(argv)
 
 
@@ -165,8 +168,12 @@ class HardwareFlight:
         deadline = time.monotonic() + FIRST_FRAME_TIMEOUT_S
         while source.latest() is None:
             if time.monotonic() > deadline:
-                why = getattr(source, "error", None) or "no frame"
-                raise StartError("camera", f"{camera.source}: {why} in {FIRST_FRAME_TIMEOUT_S} s")
+                why = getattr(source, "error", None)
+                raise StartError(
+                    "camera",
+                    f"no frame from {camera.source} in {FIRST_FRAME_TIMEOUT_S} s"
+                    + (f" ({why})" if why else ""),
+                )
             time.sleep(0.02)
         return source
 
@@ -268,15 +275,26 @@ class HardwareFlight:
                 sys.setswitchinterval(switch_interval_s)
 
 
+_WHAT_TO_CHECK = {
+    "perception": "is perception.endpoint a running worker (python -m flight.perception_worker) "
+    "and perception.model a model file?",
+    "camera": "is the AI-deck on and streaming, is this computer on its Wi-Fi, and is "
+    "camera.source its address?",
+    "estimator": "do the mocap poses reach the Crazyflie (mocap.rigid_body tracked, Z up)?",
+}
+"""What to check when a start-up step fails, by step (the link's and mocap's errors say it)."""
+
+
 @contextlib.contextmanager
 def _stage(check: str) -> Iterator[None]:
-    """Report a failure of the enclosed start-up step as the failure of ``check``."""
+    """Report a failure of the enclosed start-up step as the failure of ``check``, in one
+    line with what to check."""
     try:
         yield
-    except StartError:
-        raise
-    except (CrazyflieError, MocapError, PerceptionError, CameraError, OSError) as error:
-        raise StartError(check, str(error)) from None
+    except (StartError, CrazyflieError, MocapError, PerceptionError, CameraError, OSError) as error:
+        detail = error.detail if isinstance(error, StartError) else str(error)
+        hint = _WHAT_TO_CHECK.get(check)
+        raise StartError(check, f"{detail}; {hint}" if hint else detail) from None
 
 
 class _Interrupts:
@@ -348,6 +366,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    keep_cflib_logs(args.debug)
     started_wall_s = time.monotonic()
     try:
         flight = HardwareFlight(profile, args.policy, model)

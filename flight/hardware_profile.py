@@ -38,8 +38,8 @@ class RadioConfig:
     """
 
     uri: str
-    connect_timeout_s: float = 10.0
-    connect_attempts: int = 3
+    connect_timeout_s: float = 4.0
+    connect_attempts: int = 1
 
     def __post_init__(self) -> None:
         if urlparse(self.uri).scheme not in ("radio", "usb", "udp", "tcp"):

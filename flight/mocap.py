@@ -10,6 +10,8 @@ degrees.
 
 from __future__ import annotations
 
+import socket
+import struct
 import threading
 import time
 from collections import deque
@@ -23,7 +25,10 @@ from flight.hardware_profile import MocapConfig
 from flight.types import Pose
 
 RATE_WINDOW_S = 1.0
-CONNECT_TIMEOUT_S = 5.0
+CONNECT_TIMEOUT_S = 4.0
+NAT_CONNECT = 0
+NAT_PING = b"Ping\0"
+"""NatNet's connect request and the payload its SDK clients send with it."""
 Z_UP_TILT_RAD = np.radians(45.0)
 
 
@@ -49,10 +54,12 @@ class MocapPoseSource:
         """Connect and start reading frames.
 
         Raises:
-            MocapError: the server did not answer within 5 s (libmotioncapture itself
-                waits forever, so the attempt is left behind on a daemon thread).
+            MocapError: the server did not answer within ``CONNECT_TIMEOUT_S``. Its command
+                port is asked first (:func:`_ask_server`): libmotioncapture waits forever
+                for an answer, holding the interpreter, so nothing else could report it.
         """
         config = self._config
+        _ask_server(config.host, config.port_command)
         clients: list[object] = []
 
         def connect() -> None:
@@ -145,3 +152,25 @@ class MocapPoseSource:
                     self._stamps.popleft()
             for listener in self._listeners:
                 listener(pose)
+
+
+def _ask_server(host: str, port_command: int) -> None:
+    """Send NatNet's connect request to the command port and wait for any answer (Motive
+    answers ``NAT_CONNECT``, message 0, with its server info, message 1).
+
+    Raises:
+        MocapError: no answer within ``CONNECT_TIMEOUT_S``, or the port refused it.
+    """
+    request = struct.pack("<HH", NAT_CONNECT, len(NAT_PING)) + NAT_PING
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.settimeout(CONNECT_TIMEOUT_S)
+        try:
+            probe.sendto(request, (host, port_command))
+            probe.recvfrom(4096)
+        except OSError as error:
+            why = "no answer" if isinstance(error, TimeoutError) else type(error).__name__
+            raise MocapError(
+                f"no mocap server at {host}:{port_command} ({why} in {CONNECT_TIMEOUT_S} s): "
+                "is Motive streaming (NatNet, unicast or multicast to this computer), and is "
+                "mocap.host its address?"
+            ) from None

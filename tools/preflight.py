@@ -16,6 +16,7 @@ from pathlib import Path
 
 from flight.cli import ArgumentParser, write_json
 from flight.config import ConfigError
+from flight.crazyflie import keep_cflib_logs
 from flight.fly import DEFAULT_CONFIG, POLICIES, HardwareFlight, StartError
 from flight.hardware_profile import FlightProfile, load_flight_profile
 from flight.preflight import CheckResult, format_table
@@ -70,6 +71,7 @@ def run(args: argparse.Namespace) -> list[CheckResult]:
     goal = (float(args.goal[0]), float(args.goal[1]), float(args.goal[2])) if args.goal else None
     if goal is not None and not all(math.isfinite(v) for v in goal):
         return [*results, CheckResult("goal", False, f"--goal must be finite, got {list(goal)}")]
+    keep_cflib_logs(debug=False)
     try:
         flight = HardwareFlight(profile, policy, model)
     except StartError as error:

@@ -109,3 +109,37 @@ def test_a_malformed_profile_fails_the_config_check(
     result = preflight(config=config)
     assert result.returncode == 1 and failed(result) == ["config"], result.stdout
     assert message in result.stdout and "bad.yaml" in result.stdout
+
+
+@pytest.mark.parametrize(
+    ("edit", "part", "key"),
+    [
+        (("port_command: 1510", "port_command: 1599"), "mocap", "mocap.host"),
+        (("tcp://127.0.0.1:5000", "tcp://127.0.0.1:5099"), "camera", "camera.source"),
+        (("udp://127.0.0.1:19850", "udp://127.0.0.1:19899"), "link", "radio.uri"),
+        (("udp://127.0.0.1:19850", "radio://0/80/2M/E7E7E7E7E7"), "link", "Crazyradio"),
+    ],
+)
+def test_a_missing_part_fails_in_one_line_naming_it_and_what_to_check(
+    control: ControlClient, tmp_path: Path, edit: tuple[str, str], part: str, key: str
+) -> None:
+    config = tmp_path / "missing.yaml"
+    text = PROFILE.read_text()
+    assert edit[0] in text
+    config.write_text(text.replace(*edit))
+    started_s = time.monotonic()
+    command = ["flight.fly", "--config", str(config), "--goal", "1", "0", "1", "--policy", "direct"]
+    result = subprocess.run(
+        [sys.executable, "-m", *command],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    elapsed_s = time.monotonic() - started_s
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert result.returncode == 1 and len(errors) == 1, result.stderr
+    assert errors[0].startswith(f"error: {part}: ") and key in errors[0], errors
+    assert "Traceback" not in result.stdout + result.stderr
+    assert elapsed_s < 20.0  # it gives up; it does not hang on the missing part
+    assert nothing_flown(control)
