@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -30,16 +31,26 @@ class FlightEvent:
 class EventLog:
     """Every event of one flight, in order, also passed on to ``sink`` (the flight log)."""
 
-    def __init__(self, origin_s: float, sink: EventSink | None = None) -> None:
+    def __init__(
+        self, origin_s: float, sink: EventSink | None = None, echo: Collection[str] = ()
+    ) -> None:
+        """Args:
+        origin_s: the flight-clock time events count from.
+        sink: where each event is passed on (the flight log).
+        echo: kinds also printed on the terminal as they happen (a flight's phases).
+        """
         self.origin_s = origin_s
         self.events: list[FlightEvent] = []
         self.sink = sink
+        self._echo = frozenset(echo)
 
     def event(self, now_s: float, kind: str, detail: str, level: str = "info") -> None:
         """Keep one event and pass it on."""
         self.events.append(FlightEvent(now_s - self.origin_s, kind, detail, level))
         if self.sink is not None:
             self.sink.event(now_s, kind, detail, level)
+        if kind in self._echo:
+            print(f"{now_s - self.origin_s:7.2f} s  {kind}: {detail}", flush=True)
 
     def kinds(self) -> list[str]:
         """The kinds in order."""

@@ -24,7 +24,7 @@ import math
 import signal
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import ExitStack
 from pathlib import Path
@@ -64,6 +64,25 @@ FIRST_FRAME_TIMEOUT_S = 4.0
 FIRST_POSE_TIMEOUT_S = 4.0
 GIL_SWITCH_INTERVAL_S = 0.0005
 TELEMETRY_LOG_PERIOD_S = 0.1
+PROGRESS_PERIOD_S = 1.0
+PHASES = frozenset(
+    [
+        "armed",
+        "takeoff",
+        "navigate",
+        "reached",
+        "timeout",
+        "holding",
+        "collided",
+        "landed",
+        "failsafe",
+        "land",
+        "landing",
+        "touchdown",
+        "motors-off",
+    ]
+)
+"""The events a flight prints as they happen."""
 
 
 class StartError(RuntimeError):
@@ -117,7 +136,7 @@ class HardwareFlight:
         self.stack = ExitStack()
         self.navigation_started_s = math.inf
         self.recorder: FlightRecorder | None = None
-        self.events = EventLog(self.clock.now_s())
+        self.events = EventLog(self.clock.now_s(), echo=PHASES)
         self._next_telemetry_s = -math.inf
         try:
             with _stage("perception"):
@@ -202,6 +221,18 @@ class HardwareFlight:
             )
         return None
 
+    def _progress(self, goal: tuple[float, float, float]) -> Callable[[float, VehicleState], None]:
+        """A loop check that prints the distance to the goal every second."""
+        next_s = [-math.inf]
+
+        def report(now_s: float, state: VehicleState) -> None:
+            if now_s >= next_s[0]:
+                next_s[0] = now_s + PROGRESS_PERIOD_S
+                distance_m = float(np.linalg.norm(state.position_m - np.asarray(goal)))
+                print(f"{now_s - self.events.origin_s:7.2f} s  {distance_m:.2f} m to the goal")
+
+        return report
+
     def preflight(self, goal: tuple[float, float, float] | None) -> list[CheckResult]:
         """Run the checks (recorded in the flight log, if any)."""
         frame = self.source.latest()
@@ -239,8 +270,13 @@ class HardwareFlight:
         gc.collect()  # start-up garbage, collected before the motors run,
         gc.freeze()  # is never scanned again: a full collection stalled the stream 70 ms
         self.vehicle.arm()
+        self.events.event(self.clock.now_s(), "armed", self.profile.radio.uri)
         start = self.vehicle.state().position_m
-        self.vehicle.takeoff(float(start[2]) + setup.takeoff_height_m, setup.takeoff_duration_s)
+        height_m = float(start[2]) + setup.takeoff_height_m
+        self.vehicle.takeoff(height_m, setup.takeoff_duration_s)
+        self.events.event(
+            self.clock.now_s(), "takeoff", f"to {height_m:.2f} m in {setup.takeoff_duration_s} s"
+        )
         self.clock.sleep_until_s(self.clock.now_s() + setup.takeoff_duration_s + 0.5)
         interrupts = _Interrupts(self.vehicle, self.events, self.clock)
         camera = NetworkCamera(self.source, NetworkView(self.profile.camera, training.camera))
@@ -251,7 +287,7 @@ class HardwareFlight:
                 self.clock,
                 self.policy,
                 dataclasses.replace(training.navigation, after_arrival="land"),
-                checks=[interrupts.check, self.record_telemetry],
+                checks=[interrupts.check, self.record_telemetry, self._progress(goal)],
                 observer=self.recorder,
                 decider=decider,
                 plan_sink=self.vehicle.fly_plan if setup.trajectory == "upload" else None,
@@ -265,7 +301,6 @@ class HardwareFlight:
             try:
                 with interrupts:
                     self.navigation_started_s = self.clock.now_s()
-                    print(f"navigating to {list(goal)}", flush=True)
                     result = loop.fly_to(goal)
                     if result.outcome in ("timeout", "holding"):
                         self.events.event(self.clock.now_s(), "land", "at the end of the flight")
@@ -373,6 +408,11 @@ def main(argv: list[str] | None = None) -> int:
     except StartError as error:
         print(f"error: {error}", file=sys.stderr)
         return 1
+    print(
+        f"connected: Crazyflie {profile.radio.uri}, mocap {profile.mocap.host} "
+        f"({profile.mocap.rigid_body}), camera {profile.camera.source}",
+        flush=True,
+    )
     with flight.stack:
         if args.log:
             metadata = flight_metadata(args.config, args.policy, model)
@@ -380,8 +420,8 @@ def main(argv: list[str] | None = None) -> int:
         results = flight.preflight(goal)
         passed = all(result.passed for result in results)
         print(format_table(results), flush=True)
+        print("preflight: " + ("all passed" if passed else "FAILED, not arming"), flush=True)
         if not passed or args.dry_run:
-            print("preflight: " + ("all passed" if passed else "FAILED, not arming"))
             return 0 if passed else 1
         result = flight.fly(goal, training)
         record = {

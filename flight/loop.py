@@ -41,6 +41,8 @@ TIMING_WINDOW_S = 1.0  # the observer gets the loop's timing this often (flight 
 LANDING_SETTLE_S = 0.5  # wait after a landing's planned end before stopping the motors
 FAILSAFE_DEFAULTS = FailsafeConfig()
 MIN_LANDING_S = 1.0
+TOUCHDOWN_HEIGHT_M = 0.08
+"""A landing is down once the body is this low (its centre above the floor at z = 0)."""
 
 # A check run every tick; it returns an outcome that ends the flight, or None.
 EpisodeCheck = Callable[[float, VehicleState], Outcome | None]
@@ -503,11 +505,18 @@ class NavigationLoop:
         height_m = float(self._vehicle.state().position_m[2])
         duration_s = max(MIN_LANDING_S, height_m / self._config.landing_speed_mps)
         self._vehicle.land(duration_s)
+        self._event(self._clock.now_s(), "landing", f"from {height_m:.2f} m in {duration_s:.1f} s")
         pacer = Pacer(self._clock, self._config.setpoint_rate_hz)
         end_s = self._clock.now_s() + duration_s + LANDING_SETTLE_S
+        down = False
         while (now_s := pacer.next_tick()) < end_s:
             self._track_tick(now_s, [] if track is None else track, None)
+            state = self._vehicle.state()
+            if not down and state.position_m[2] < TOUCHDOWN_HEIGHT_M:
+                down = True
+                self._event(now_s, "touchdown", f"at {np.round(state.position_m, 2).tolist()}")
         self._vehicle.stop()
+        self._event(self._clock.now_s(), "motors-off", "landed" if down else "not seen down")
 
     def _track_tick(
         self, now_s: float, track: list[list[float]], setpoint: FullStateSetpoint | None

@@ -38,6 +38,7 @@ from flight.hardware_profile import SITL_PROFILE, FlightProfile, load_flight_pro
 from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from sim.scene import load_scene
 from sim.sitl.aideck import CameraSettings
+from sim.sitl.bus import ControlClient
 from sim.sitl.natnet import MocapSettings
 from sim.sitl.processes import run_camera, run_mocap
 from sim.sitl.world import Endpoints, SitlWorld
@@ -97,6 +98,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--jpeg-quality", type=int, default=80, help="AI-deck JPEG quality (0-100)")
     parser.add_argument("--camera-noise", type=float, default=2.0, help="grey levels (std)")
+    parser.add_argument(
+        "--reboot-on-disconnect",
+        action="store_true",
+        help="power-cycle the simulated Crazyflie whenever its link closes with the motors off "
+        "(so every rehearsal starts unlocked)",
+    )
+    parser.add_argument(
+        "--power-cycle",
+        action="store_true",
+        help="power-cycle the Crazyflie of the sim.sitl already running (on --control-port) "
+        "and exit",
+    )
     parser.add_argument("--no-mocap", action="store_true", help="serve no OptiTrack stand-in")
     parser.add_argument("--no-camera", action="store_true", help="serve no AI-deck stand-in")
     parser.add_argument(
@@ -178,9 +191,25 @@ def _stand_ins(
     return stand_ins
 
 
+def _power_cycle(control: str) -> int:
+    """Ask a running sim.sitl to power-cycle its Crazyflie; exit 1 if none answers."""
+    try:
+        ControlClient(control, timeout_s=2.0).request("reboot")
+    except TimeoutError:
+        print(
+            f"error: no sim.sitl answered on {control} (is one running, with this --control-port?)",
+            file=sys.stderr,
+        )
+        return 1
+    print(f"the simulated Crazyflie on {control} was power-cycled")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Serve until stopped; exit 2 on bad input, 1 if a stand-in fails to start."""
     args = parse_args(argv)
+    if args.power_cycle:
+        return _power_cycle(f"tcp://127.0.0.1:{args.control_port}")
     try:
         _check_numbers(args)
         profile = load_flight_profile(args.config)
@@ -219,6 +248,7 @@ def main(argv: list[str] | None = None) -> int:
             FaultSchedule([f for f in faults if f.target in ("radio", "vehicle")]),
             args.seed,
             require_arming=not args.auto_arm,
+            reboot_on_disconnect=args.reboot_on_disconnect,
         )
     except (OSError, ValueError, zmq.ZMQError) as error:
         print(f"error: could not start the simulated Crazyflie: {error}", file=sys.stderr)

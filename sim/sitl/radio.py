@@ -115,6 +115,8 @@ class RadioLink:
         self._socket = stamped_socket(host, port)
         self._arrived_s = 0.0
         self._client: tuple[str, int] | None = None
+        self.last_packet_s: float | None = None
+        """When the last packet of a link arrived (host monotonic clock; None: none yet)."""
         self._blocks: dict[int, LogBlock] = {}
         self.counters = {
             "packets_in": 0,
@@ -195,6 +197,7 @@ class RadioLink:
             self.counters["packets_lost"] += 1
             return
         self._client = sender
+        self.last_packet_s = time.monotonic()
         self.counters["packets_in"] += 1
         handler = self._handlers.get(packet.port)
         if handler is None or (not packet.data and packet.port != Port.LINK):

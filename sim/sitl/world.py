@@ -33,6 +33,8 @@ from sim.vehicle_params import load_vehicle
 
 TRUTH_RATE_HZ = 250.0
 COMMANDS = ("status", "link-stats", "fault", "camera-format", "reboot", "reset", "shutdown")
+LINK_CLOSED_S = 1.0
+"""A link silent this long is closed (the firmware's own test: ``crtpIsConnected``)."""
 MAX_LAG_S = 0.1
 """Behind the wall clock by more than this, the simulation slips instead of racing."""
 
@@ -61,6 +63,7 @@ class SitlWorld:
         faults: FaultSchedule,
         seed: int = 0,
         require_arming: bool = True,
+        reboot_on_disconnect: bool = False,
     ) -> None:
         # The firmware boots on its defaults and auto-selected controller (the PID); the link
         # selects another and writes the vehicle's parameters (flight.fly's firmware_params).
@@ -107,6 +110,7 @@ class SitlWorld:
         self.failure: str | None = None
         """What stopped the simulation, if a thread failed."""
         self.lag_slips = 0
+        self._reboot_on_disconnect = reboot_on_disconnect
 
     def start(self) -> None:
         """Start the physics and radio threads."""
@@ -118,6 +122,8 @@ class SitlWorld:
         poller = zmq.Poller()
         poller.register(self._control, zmq.POLLIN)
         while not shutdown.is_set() and not self._stop.is_set():
+            if self._reboot_on_disconnect:
+                self._reboot_if_link_closed()
             if not poller.poll(100):
                 continue
             try:
@@ -196,9 +202,20 @@ class SitlWorld:
         if command == "shutdown":
             shutdown.set()
             return {"shutdown": True}
-        return {
-            "error": f"unknown command {command!r} (status, fault, camera-format, reboot, shutdown)"
-        }
+        return {"error": f"unknown command {command!r} ({', '.join(COMMANDS)})"}
+
+    def _reboot_if_link_closed(self) -> None:
+        """Power-cycle the vehicle once its link has been silent for ``LINK_CLOSED_S`` with the
+        motors off, as a user does between flights (it unlocks a locked supervisor)."""
+        last_s = self.radio.last_packet_s
+        if last_s is None or time.monotonic() - last_s < LINK_CLOSED_S:
+            return
+        with self._lock:
+            if self.physics.motors_running:
+                return
+            self.firmware.reboot()
+        self.radio.last_packet_s = None
+        print("sim.sitl: the link closed: the Crazyflie was power-cycled", flush=True)
 
     def _guarded(self, run: Callable[[threading.Event], None]) -> None:
         try:

@@ -98,3 +98,63 @@ def test_bad_input_is_one_line_and_a_non_zero_exit(args: list[str], message: str
     assert result.returncode in (1, 2)
     assert message in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_a_locked_crazyflie_is_power_cycled_from_the_command_line_or_when_its_link_closes(
+    tmp_path: Path,
+) -> None:
+    import cflib.crtp
+    from cflib.crazyflie import Crazyflie
+    from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
+
+    ports = ["--bus-port", str(PORTS["bus"]), "--control-port", str(PORTS["control"])]
+    ports += ["--frames-port", str(PORTS["frames"])]
+    sitl = SitlProcess(
+        tmp_path / "sitl.log",
+        "--config",
+        str(write_profile(tmp_path)),
+        *ports,
+        "--no-mocap",
+        "--no-camera",
+        "--reboot-on-disconnect",
+    )
+    control = ControlClient(f"tcp://127.0.0.1:{PORTS['control']}")
+    try:
+        cflib.crtp.init_drivers()
+        for _ in range(2):  # each time: locked by an emergency stop, unlocked again
+            with SyncCrazyflie(f"udp://127.0.0.1:{PORTS['radio']}", cf=Crazyflie()) as scf:
+                scf.cf.supervisor.send_emergency_stop()
+                time.sleep(0.3)
+                assert control.request("status")["commander"] == "locked"
+            deadline_s = time.monotonic() + 5.0
+            while control.request("status")["commander"] == "locked":
+                assert time.monotonic() < deadline_s, "not power-cycled after the link closed"
+                time.sleep(0.1)
+        with SyncCrazyflie(f"udp://127.0.0.1:{PORTS['radio']}", cf=Crazyflie()) as scf:
+            scf.cf.supervisor.send_emergency_stop()
+            time.sleep(0.3)
+            cycled = subprocess.run(
+                [sys.executable, "-m", "sim.sitl", "--power-cycle", *ports],
+                cwd=ROOT,
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
+            assert cycled.returncode == 0, cycled.stderr
+            assert control.request("status")["commander"] != "locked"
+    finally:
+        assert sitl.stop() == 0, sitl.log.read_text()[-2000:]
+
+
+def test_power_cycling_with_no_simulator_running_is_one_line_and_exit_1() -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "sim.sitl", "--power-cycle", "--control-port", "19899"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert result.returncode == 1 and len(errors) == 1, result.stderr
+    assert "no sim.sitl answered on tcp://127.0.0.1:19899" in errors[0]
+    assert "Traceback" not in result.stderr
