@@ -90,7 +90,7 @@ def render_views(
     """
     from flight.sim_profile import load_sim_profile
     from sim.appearance import SceneRepainter
-    from sim.maps import profile_maps
+    from sim.expert_maps import profile_maps
     from sim.scene import load_scene
     from sim.world import SimWorld
 

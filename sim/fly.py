@@ -14,8 +14,8 @@ from flight.config import ConfigError
 from flight.faults import IN_PROCESS_FAULTS, parse_fault
 from flight.sim_profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from flightlog.provenance import flight_metadata
-from sim.episode import FlightLogRequest, run_episode
-from sim.episodes import draw_episodes
+from sim.episode_runner import FlightLogRequest, run_episode
+from sim.episode_sampler import draw_episodes
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
 from sim.scene import Scene, load_scene
 from sim.world import StartBlockedError

@@ -8,7 +8,7 @@ from flight.interfaces import Policy
 from flight.policies import POLICY_NAMES, make_policy
 from flight.sim_profile import SimProfile
 from planning.expert import ExpertPolicy
-from sim.maps import profile_maps
+from sim.expert_maps import profile_maps
 from sim.scene import Scene
 
 SIM_POLICY_NAMES = (*POLICY_NAMES, "expert", "learned")

@@ -30,8 +30,8 @@ from pathlib import Path
 from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from perception.dataset import read_manifest
 from perception.files import SHIPPED_MODEL
-from sim.maps import CACHE_DIR as MAPS_DIR
-from sim.maps import profile_maps
+from sim.expert_maps import CACHE_DIR as MAPS_DIR
+from sim.expert_maps import profile_maps
 from sim.scene import load_scene, scene_names
 from tools.worktree import checked_out
 

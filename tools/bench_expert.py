@@ -16,8 +16,8 @@ from planning.astar import astar
 from planning.expert import ExpertPolicy
 from planning.fields import geodesic_distance
 from planning.slope_paths import slope_limited_paths
-from sim.episode import run_episode
-from sim.episodes import draw_episodes
+from sim.episode_runner import run_episode
+from sim.episode_sampler import draw_episodes
 from sim.policies import make_sim_policy
 from sim.scene import load_scene, scene_names
 

@@ -18,7 +18,7 @@ import pybullet as p
 from planning.astar import astar
 from planning.fields import geodesic_distance, signed_distance
 from planning.occupancy import OccupancyGrid
-from sim.mapping import occupancy_from_world
+from sim.voxelise import occupancy_from_world
 
 SEED = 0
 RUNS = 3
@@ -111,7 +111,7 @@ def run() -> dict[str, float]:
     """Time the mapping layer on the benchmark room.
 
     Returns:
-        ``voxelize_s`` (:func:`sim.mapping.occupancy_from_world`), ``inflate_s``
+        ``voxelize_s`` (:func:`sim.voxelise.occupancy_from_world`), ``inflate_s``
         (inflation by 0.1 m), ``signed_distance_s``, ``fmm_field_s``
         (:func:`planning.fields.geodesic_distance` on the inflated grid),
         ``astar_octile_s`` and ``astar_field_s`` (corner to corner, without and with the

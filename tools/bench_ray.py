@@ -23,7 +23,7 @@ from pathlib import Path
 
 from flight.sim_profile import load_sim_profile
 from sim.batch import LOCAL_RAY, require_ray
-from sim.episodes import draw_episodes
+from sim.episode_sampler import draw_episodes
 from tools.evaluate import evaluate
 
 FLIGHTS = 100

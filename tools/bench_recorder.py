@@ -19,8 +19,8 @@ import tempfile
 from pathlib import Path
 
 from flight.sim_profile import load_sim_profile
-from sim.episode import FlightLogRequest, run_episode
-from sim.episodes import draw_episodes
+from sim.episode_runner import FlightLogRequest, run_episode
+from sim.episode_sampler import draw_episodes
 from sim.policies import make_sim_policy
 from sim.scene import load_scene
 

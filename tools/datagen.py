@@ -19,7 +19,7 @@ trained elsewhere (for instance on several folders): every round is flown by it 
 or mixed with the expert at ``--network-alpha``, and no model is trained between rounds
 (one further DAgger iteration).
 
-Episodes are drawn per scene with the evaluation's sampler (``sim.episodes``, seeds
+Episodes are drawn per scene with the evaluation's sampler (``sim.episode_sampler``, seeds
 apart from the evaluation's; its coarse fields and descent paths, which are cheaper) and
 each is flown both ways, start to goal and back; a
 flight ends at the goal, at a collision or at its time limit. The on-disk layout is in
@@ -66,8 +66,8 @@ from planning.expert import ExpertPolicy
 from sim.appearance import REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
 from sim.camera import SimCamera
-from sim.episode import with_time_limit
-from sim.episodes import COARSE_FACTOR, Episode, draw_episodes
+from sim.episode_runner import with_time_limit
+from sim.episode_sampler import COARSE_FACTOR, Episode, draw_episodes
 from sim.policies import make_sim_policy
 from sim.scene import Scene, load_scene, scene_names
 from sim.world import StartBlockedError, WorldPool
@@ -312,7 +312,7 @@ def sampling(profile: SimProfile) -> dict[str, Any]:
     used the evaluation's A* episodes, the expert's fine field and A* path, and hovered a
     second after arrival)."""
     return {
-        "episodes": f"sim.episodes coarse (fields {COARSE_FACTOR}x coarser, descent paths)",
+        "episodes": f"sim.episode_sampler coarse (fields {COARSE_FACTOR}x coarser, descent paths)",
         "expert": asdict(profile.expert),
         "after_arrival": "the flight ends on arrival",
     }

@@ -30,8 +30,8 @@ from flight.faults import Fault
 from flight.sim_profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from flightlog.provenance import flight_metadata
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
-from sim.episode import FlightLogRequest, run_episode, with_time_limit
-from sim.episodes import Episode, draw_episodes
+from sim.episode_runner import FlightLogRequest, run_episode, with_time_limit
+from sim.episode_sampler import Episode, draw_episodes
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
 from sim.scene import Scene, load_scene, scene_names
 from tools.eval_report import format_table, summarise

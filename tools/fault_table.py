@@ -35,7 +35,7 @@ from flight.hardware_profile import load_flight_profile
 from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from flightlog.reader import read_log
 from flightlog.summary import events
-from sim.episodes import Episode, draw_episodes
+from sim.episode_sampler import Episode, draw_episodes
 from sim.scene import load_scene, scene_names
 from tools.evaluate import fly_episode, log_name, model_sha256
 

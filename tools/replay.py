@@ -116,7 +116,7 @@ def resimulate(log: FlightLog) -> dict[str, Any]:
     import dataclasses
 
     from flight.sim_profile import load_sim_profile
-    from sim.episode import run_episode
+    from sim.episode_runner import run_episode
     from sim.scene import load_scene
 
     meta = log.metadata

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from flight.cli import ArgumentParser, write_json
-from sim.episodes import CATEGORIES
+from sim.episode_sampler import CATEGORIES
 
 PAPER_SUCCESS = {"expert": 1.00, "learned train": 0.93, "learned novel": 0.76}
 

@@ -41,7 +41,7 @@ from sim.sitl.aideck import CameraSettings
 from sim.sitl.bus import ControlClient
 from sim.sitl.natnet import MocapSettings
 from sim.sitl.processes import run_camera, run_mocap
-from sim.sitl.world import Endpoints, SitlWorld
+from sim.sitl.simulator import Endpoints, SitlWorld
 
 JOIN_TIMEOUT_S = 5.0
 GIL_SWITCH_INTERVAL_S = 0.0005

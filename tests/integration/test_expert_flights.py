@@ -15,8 +15,8 @@ import pytest
 from flight.sim_profile import load_sim_profile
 from planning.astar import astar
 from planning.fields import geodesic_distance
-from sim.episodes import CATEGORIES, Episode, classify, sample_episodes
-from sim.maps import profile_maps
+from sim.episode_sampler import CATEGORIES, Episode, classify, sample_episodes
+from sim.expert_maps import profile_maps
 from sim.scene import load_scene
 from tools.evaluate import fly_episode
 

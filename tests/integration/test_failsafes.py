@@ -14,7 +14,7 @@ from flight.sim_profile import load_sim_profile
 from flightlog.reader import read_log
 from flightlog.summary import events
 from sim import fly
-from sim.episode import run_episode
+from sim.episode_runner import run_episode
 from sim.policies import make_sim_policy
 from sim.scene import load_scene
 from tools import fault_table

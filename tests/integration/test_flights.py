@@ -21,7 +21,7 @@ from flight.policies import DirectPolicy
 from flight.sim_profile import load_sim_profile
 from flight.types import Observation, Waypoint
 from planning.polynomial import PiecewisePolynomial
-from sim.episode import run_episode
+from sim.episode_runner import run_episode
 from sim.scene import load_scene
 from sim.world import SimWorld
 

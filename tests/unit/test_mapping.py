@@ -1,4 +1,4 @@
-"""Tests of sim.mapping: voxelising a PyBullet world against its known geometry.
+"""Tests of sim.voxelise: voxelising a PyBullet world against its known geometry.
 
 Bounds start at (0, 0, -0.1) with 5 cm voxels, so voxel faces lie on multiples of 5 cm
 and voxel (i, j, k) spans x in [0.05 i, 0.05 (i + 1)], z in [0.05 k - 0.1, ...].
@@ -14,7 +14,7 @@ import pybullet_data
 import pytest
 
 from planning.occupancy import OccupancyGrid
-from sim.mapping import occupancy_from_world
+from sim.voxelise import occupancy_from_world
 
 RES_M = 0.05
 BOUNDS_MIN_M = (0.0, 0.0, -0.1)

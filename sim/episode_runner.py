@@ -21,8 +21,8 @@ from sim.fault_injection import (
     InjectedFaults,
     SimProbes,
 )
-from sim.flight_log import start_flight_log
 from sim.scene import Scene
+from sim.truth_log import start_flight_log
 from sim.world import SimWorld
 
 SUCCESS_RADIUS_M = 0.3  # the paper's success criterion

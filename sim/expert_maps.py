@@ -22,9 +22,9 @@ from flight.sim_profile import SimProfile
 from planning.expert import ExpertMaps
 from planning.fields import GoalFieldCache, ScalarField, coarse_geodesic_distance, signed_distance
 from planning.occupancy import OccupancyGrid
-from sim.mapping import occupancy_from_world
 from sim.scene import Scene, build_scene
 from sim.vehicle_params import load_vehicle
+from sim.voxelise import occupancy_from_world
 
 MAP_RESOLUTION_M = 0.05
 MAP_FORMAT = 2  # bump when the voxelisation changes, to invalidate caches

@@ -35,7 +35,7 @@ from planning.astar import NoPathError, astar, path_length_m
 from planning.expert import ExpertMaps, descent_path
 from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField, coarse_geodesic_distance
 from planning.occupancy import OccupancyGrid
-from sim.maps import CACHE_DIR, profile_maps
+from sim.expert_maps import CACHE_DIR, profile_maps
 from sim.scene import Scene, load_scene
 from sim.vehicle_params import load_vehicle
 
