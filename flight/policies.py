@@ -1,10 +1,10 @@
-"""Policies that need no learning, and the registry that builds any policy by name."""
+"""The policy that needs no learning: straight at the goal (a baseline, and the loop's proof;
+:func:`sim.policies.make_sim_policy` builds every policy by name)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from flight.interfaces import Policy
 from flight.types import Observation, Waypoint
 
 
@@ -31,17 +31,3 @@ class DirectPolicy:
         horizontal_m = float(np.hypot(offset[0], offset[1]))
         yaw_rad = float(np.arctan2(offset[1], offset[0])) if horizontal_m > 0.05 else 0.0
         return Waypoint(offset, yaw_rad)
-
-
-POLICY_NAMES = ("direct",)
-
-
-def make_policy(name: str, max_step_m: float = 1.0) -> Policy:
-    """Build the policy called ``name``.
-
-    Raises:
-        ValueError: ``name`` is not one of :data:`POLICY_NAMES`.
-    """
-    if name == "direct":
-        return DirectPolicy(max_step_m)
-    raise ValueError(f"unknown policy {name!r}; allowed: {', '.join(POLICY_NAMES)}")

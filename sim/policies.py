@@ -1,17 +1,18 @@
-"""Policies for simulated flights, including those that need the scene (the expert)."""
+"""Every policy by name, for simulated flights: the direct one, the expert (which needs the
+scene) and the learned one (in process; a real flight asks a perception worker)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from flight.interfaces import Policy
-from flight.policies import POLICY_NAMES, make_policy
+from flight.policies import DirectPolicy
 from flight.sim_profile import SimProfile
 from planning.expert import ExpertPolicy
 from sim.expert_maps import profile_maps
 from sim.scene import Scene
 
-SIM_POLICY_NAMES = (*POLICY_NAMES, "expert", "learned")
+SIM_POLICY_NAMES = ("direct", "expert", "learned")
 
 
 def make_sim_policy(
@@ -43,6 +44,6 @@ def make_sim_policy(
         from perception.policy import LearnedPolicy
 
         return LearnedPolicy(load_model(model or SHIPPED_MODEL))
-    if name in POLICY_NAMES:
-        return make_policy(name, profile.direct_max_step_m)
+    if name == "direct":
+        return DirectPolicy(profile.direct_max_step_m)
     raise ValueError(f"unknown policy {name!r}; allowed: {', '.join(SIM_POLICY_NAMES)}")

@@ -9,7 +9,7 @@ import numpy as np
 import pybullet as p
 
 from flight.loop import NavigationLoop
-from flight.policies import make_policy
+from flight.policies import DirectPolicy
 from flight.sim_profile import load_sim_profile
 from sim.scene import load_scene
 from sim.world import CLEARANCE_HORIZON_M, SimWorld, WorldPool
@@ -67,7 +67,7 @@ def _fly_straight(world: SimWorld, goal_m: tuple[float, float, float]) -> tuple[
         world.vehicle,
         world.camera,
         world.clock,
-        make_policy("direct", profile.direct_max_step_m),
+        DirectPolicy(profile.direct_max_step_m),
         profile.navigation,
         [world.check],
     )
