@@ -91,7 +91,7 @@ def render_views(
     from flight.sim_profile import load_sim_profile
     from sim.appearance import SceneRepainter
     from sim.expert_maps import profile_maps
-    from sim.scene import load_scene
+    from sim.scene_files import load_scene
     from sim.world import SimWorld
 
     profile = load_sim_profile()
@@ -203,7 +203,7 @@ def render_chunks(
     Chunks are rendered on a local pool of ``workers`` processes, or on Ray at
     ``ray_address`` (:mod:`sim.batch`), and come back here to be written.
     """
-    from sim.scene import load_scene
+    from sim.scene_files import load_scene
 
     tasks = []
     rng = np.random.default_rng(seed)
@@ -370,7 +370,7 @@ def _evaluate(
 
 def main(argv: list[str] | None = None) -> int:
     """Render views, pretrain, save the frozen-to-be encoder; exit 2 on bad input."""
-    from sim.scene import scene_names
+    from sim.scene_files import scene_names
 
     parser = ArgumentParser(
         prog="python -m perception.pretrain",

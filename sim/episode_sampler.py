@@ -36,7 +36,8 @@ from planning.expert import ExpertMaps, descent_path
 from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField, coarse_geodesic_distance
 from planning.occupancy import OccupancyGrid
 from sim.expert_maps import CACHE_DIR, profile_maps
-from sim.scene import Scene, load_scene
+from sim.scene import Scene
+from sim.scene_files import load_scene
 from sim.vehicle_params import load_vehicle
 
 CATEGORIES = ("corner", "over", "under", "doorway")

@@ -22,7 +22,8 @@ from flight.sim_profile import SimProfile
 from planning.expert import ExpertMaps
 from planning.fields import GoalFieldCache, ScalarField, coarse_geodesic_distance, signed_distance
 from planning.occupancy import OccupancyGrid
-from sim.scene import Scene, build_scene
+from sim.scene import Scene
+from sim.scene_build import build_scene
 from sim.vehicle_params import load_vehicle
 from sim.voxelise import occupancy_from_world
 

@@ -17,7 +17,8 @@ from flightlog.provenance import flight_metadata
 from sim.episode_runner import FlightLogRequest, run_episode
 from sim.episode_sampler import draw_episodes
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
-from sim.scene import Scene, load_scene
+from sim.scene import Scene
+from sim.scene_files import load_scene
 from sim.world import StartBlockedError
 
 DEFAULT_START_M = (0.0, 0.0, 1.0)

@@ -1,4 +1,4 @@
-"""Scene files: what stands in the simulated world, and building it in PyBullet.
+"""Scenes: what stands in the simulated world (the data model of a scene file).
 
 A scene file is YAML, ``version: 1``, validated strictly; the format is documented in
 ``configs/scenes/README.md``. In short: a ``floor``, an optional ``ceiling`` slab,
@@ -9,38 +9,25 @@ and optionally a texture (an image path or ``procedural:<kind>:<seed>``).
 
 A name without a path (``room``) means ``configs/scenes/room.yaml``. File paths in a
 scene are relative to the scene file, or ``pybullet_data:<path>`` for PyBullet's models.
+Reading and writing the files is :mod:`sim.scene_files`; building a scene in PyBullet,
+:mod:`sim.scene_build`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
-import pybullet as p
-import pybullet_data
-import yaml
 
-from flight.config import SUPPORTED_VERSION, ConfigError, load_config
 from flight.geofence import Geofence
 from sim.textures import (
     PROCEDURAL_PREFIX,
-    TEXTURE_REPEAT_M,
     parse_procedural,
-    procedural_texture_file,
 )
-
-SCENES_DIR = Path(__file__).resolve().parent.parent / "configs" / "scenes"
-PYBULLET_DATA_PREFIX = "pybullet_data:"
-SCENE_SETS: dict[str, tuple[str, ...]] = {
-    "train": ("train_0", "train_1", "train_2", "train_3"),
-    "novel": ("novel_0",),
-}
-"""Named scene sets: ``train`` for learning, ``novel`` held out (other layout and looks)."""
 
 Rgba = tuple[float, float, float, float]
 Vec2 = tuple[float, float]
@@ -50,7 +37,6 @@ PASSAGE_MARGIN_M = 0.15
 """How far a doorway's passage (:meth:`PlacedDoorway.contains`) reaches out of the wall."""
 GREY: Rgba = (0.6, 0.6, 0.6, 1.0)
 _ANGLE_TOL_RAD = 1e-9
-_CYLINDER_SEGMENTS = 16
 _ASSET_SUFFIXES = (".urdf", ".obj")
 
 
@@ -647,323 +633,3 @@ class Scene:
             if top_m <= 0.0:
                 raise ValueError(f"scene {self.name!r} has neither a ceiling nor walls")
         return (x0, y0, 0.0), (x1, y1, top_m)
-
-
-def scene_set(name: str) -> list[str]:
-    """The scene names of a named set (``train``, ``novel``).
-
-    Raises:
-        ConfigError: unknown set.
-    """
-    if name not in SCENE_SETS:
-        raise ConfigError(f"unknown scene set {name!r}; known: {', '.join(SCENE_SETS)}")
-    return list(SCENE_SETS[name])
-
-
-def scene_names(token: str) -> list[str]:
-    """A set name's scenes (``novel`` -> ``['novel_0']``); any other token (a scene name or a
-    YAML path) stands for itself."""
-    return scene_set(token) if token in SCENE_SETS else [token]
-
-
-def load_scene(name_or_path: str | Path) -> Scene:
-    """Load a scene by name (``configs/scenes/NAME.yaml``) or by path.
-
-    Relative file paths in it (textures, assets) become absolute; every referenced
-    file must exist.
-
-    Raises:
-        ConfigError: no such scene, the file is invalid or a file it names is missing.
-    """
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = SCENES_DIR / f"{name_or_path}.yaml"
-        if not path.exists():
-            known = sorted(f.stem for f in SCENES_DIR.glob("*.yaml"))
-            raise ConfigError(f"unknown scene {name_or_path!r}; known: {', '.join(known)}")
-    return _resolve_files(load_config(path, Scene), path)
-
-
-def resolve_file(spec: str, base_dir: Path | None = None) -> Path:
-    """The file a scene names: ``pybullet_data:<path>``, absolute, or relative to ``base_dir``."""
-    if spec.startswith(PYBULLET_DATA_PREFIX):
-        return Path(pybullet_data.getDataPath()) / spec[len(PYBULLET_DATA_PREFIX) :]
-    path = Path(spec).expanduser()
-    return path if path.is_absolute() or base_dir is None else base_dir / path
-
-
-def _resolve_files(scene: Scene, source: Path) -> Scene:
-    """``scene`` with relative paths made absolute; raises ConfigError for missing files."""
-    base_dir = source.resolve().parent
-
-    def checked(spec: str, key: str) -> str:
-        path = resolve_file(spec, base_dir)
-        if not path.is_file():
-            raise ConfigError(f"{source}: key '{key}': file not found: {path}")
-        return spec if spec.startswith(PYBULLET_DATA_PREFIX) else str(path)
-
-    def fix(item: Any, key: str) -> Any:
-        changes = {}
-        if isinstance(item, Asset):
-            changes["path"] = checked(item.path, f"{key}.path")
-        texture = getattr(item, "texture", None)
-        if texture is not None and not texture.startswith(PROCEDURAL_PREFIX):
-            changes["texture"] = checked(texture, f"{key}.texture")
-        return dataclasses.replace(item, **changes) if changes else item
-
-    changes: dict[str, Any] = {"floor": fix(scene.floor, "floor")}
-    if scene.ceiling is not None:
-        changes["ceiling"] = fix(scene.ceiling, "ceiling")
-    for key in (*_ELEMENT_KEYS, "assets"):
-        items = getattr(scene, key)
-        changes[key] = tuple(fix(item, f"{key}[{i}]") for i, item in enumerate(items))
-    return dataclasses.replace(scene, **changes)
-
-
-def scene_to_yaml(scene: Scene, comment: str = "") -> str:
-    """The scene file text of ``scene``: fields at their defaults are left out.
-
-    Args:
-        scene: the scene.
-        comment: lines put at the top as YAML comments.
-    """
-    header = "".join(f"# {line}\n" if line else "#\n" for line in comment.splitlines())
-    body = yaml.safe_dump(
-        {"version": SUPPORTED_VERSION, **_plain(scene)},
-        sort_keys=False,
-        default_flow_style=None,
-        width=100,
-    )
-    return header + body
-
-
-def _plain(value: Any) -> Any:
-    """Dataclasses as dicts without their default fields, tuples as lists."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        plain = {}
-        for field in dataclasses.fields(value):
-            item = getattr(value, field.name)
-            if field.default is dataclasses.MISSING or item != field.default:
-                plain[field.name] = _plain(item)
-        return plain
-    if isinstance(value, tuple):
-        return [_plain(item) for item in value]
-    return value
-
-
-def build_scene(client: int, scene: Scene, floor_id: int, rigid_bodies: bool = True) -> list[int]:
-    """Add the scene to a PyBullet client and give its floor the scene's look.
-
-    Each part of a wall, the ceiling or a piece of furniture is one static body, and so
-    is each asset. With ``rigid_bodies`` the parts are plain rigid bodies (maximal
-    coordinates), which PyBullet steps far faster than static multibodies (41 -> 12 us a
-    step in ``train_0``) but whose collision shapes it cannot report
-    (``getCollisionShapeData``); without it they are multibodies (for the voxeliser).
-
-    Returns:
-        The body ids of everything built, all of which collide: the parts of walls,
-        boxes, tables, shelves, pillars, poles in file order, then the ceiling, then the
-        assets (the floor is not included).
-
-    Raises:
-        FileNotFoundError: an asset or texture file is missing.
-    """
-    textures = _TextureCache(client)
-    floor = scene.floor
-    p.changeVisualShape(floor_id, -1, rgbaColor=floor.color_rgba, physicsClientId=client)
-    if floor.texture is not None:
-        texture_id = textures.id(floor.texture)
-        p.changeVisualShape(floor_id, -1, textureUniqueId=texture_id, physicsClientId=client)
-    groups = [element.primitives() for _, element in scene.elements()]
-    slab = scene.ceiling_slab()
-    if slab is not None:
-        groups.append((slab,))
-    body_ids = [
-        _create_body(client, part, textures, rigid_bodies) for parts in groups for part in parts
-    ]
-    body_ids += [_load_asset(client, asset, textures) for asset in scene.assets]
-    return body_ids
-
-
-class _TextureCache:
-    """PyBullet texture ids by texture spec, loaded once per client."""
-
-    def __init__(self, client: int) -> None:
-        self._client = client
-        self._ids: dict[str, int] = {}
-
-    def id(self, spec: str) -> int:
-        if spec not in self._ids:
-            if spec.startswith(PROCEDURAL_PREFIX):
-                path = procedural_texture_file(spec)
-            else:
-                path = resolve_file(spec)
-                if not path.is_file():
-                    raise FileNotFoundError(f"texture file not found: {path}")
-            self._ids[spec] = p.loadTexture(str(path), physicsClientId=self._client)
-        return self._ids[spec]
-
-
-def _pose(part: Solid) -> tuple[Vec3, tuple[float, float, float, float]]:
-    yaw_deg = part.yaw_deg if isinstance(part, Box) else 0.0
-    return part.center_m, p.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
-
-
-def _shapes(client: int, part: Solid) -> tuple[int, int]:
-    """Collision and visual shape of a primitive (a UV-mapped mesh when textured)."""
-    if isinstance(part, Box):
-        half = [s / 2 for s in part.size_m]
-        collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
-        mesh = _box_mesh(part.size_m) if part.texture else None
-        primitive = {"shapeType": p.GEOM_BOX, "halfExtents": half}
-    else:
-        collision = p.createCollisionShape(
-            p.GEOM_CYLINDER, radius=part.radius_m, height=part.height_m, physicsClientId=client
-        )
-        mesh = _cylinder_mesh(part.radius_m, part.height_m) if part.texture else None
-        primitive = {"shapeType": p.GEOM_CYLINDER, "radius": part.radius_m, "length": part.height_m}
-    if mesh is None:
-        visual = p.createVisualShape(rgbaColor=part.color_rgba, physicsClientId=client, **primitive)
-    else:
-        vertices, normals, uvs, indices = mesh
-        visual = p.createVisualShape(
-            p.GEOM_MESH,
-            vertices=vertices,
-            normals=normals,
-            uvs=uvs,
-            indices=indices,
-            rgbaColor=part.color_rgba,
-            physicsClientId=client,
-        )
-    return collision, visual
-
-
-def _create_body(client: int, part: Solid, textures: _TextureCache, rigid: bool) -> int:
-    """One static body (a plain rigid body with ``rigid``, else a multibody)."""
-    collision, visual = _shapes(client, part)
-    position, orientation = _pose(part)
-    body_id = p.createMultiBody(
-        baseMass=0.0,
-        baseCollisionShapeIndex=collision,
-        baseVisualShapeIndex=visual,
-        basePosition=position,
-        baseOrientation=orientation,
-        useMaximalCoordinates=rigid,
-        physicsClientId=client,
-    )
-    if part.texture is not None:
-        p.changeVisualShape(
-            body_id, -1, textureUniqueId=textures.id(part.texture), physicsClientId=client
-        )
-    return int(body_id)
-
-
-def _load_asset(client: int, asset: Asset, textures: _TextureCache) -> int:
-    path = resolve_file(asset.path)
-    if not path.is_file():
-        raise FileNotFoundError(f"asset file not found: {path}")
-    orientation = p.getQuaternionFromEuler((0.0, 0.0, math.radians(asset.yaw_deg)))
-    if path.suffix.lower() == ".urdf":
-        body_id = p.loadURDF(
-            str(path),
-            asset.position_m,
-            orientation,
-            useFixedBase=True,
-            globalScaling=asset.scale,
-            physicsClientId=client,
-        )
-    else:
-        scale = [asset.scale] * 3
-        collision = p.createCollisionShape(
-            p.GEOM_MESH,
-            fileName=str(path),
-            meshScale=scale,
-            flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
-            physicsClientId=client,
-        )
-        visual = p.createVisualShape(
-            p.GEOM_MESH, fileName=str(path), meshScale=scale, physicsClientId=client
-        )
-        body_id = p.createMultiBody(
-            0.0, collision, visual, asset.position_m, orientation, physicsClientId=client
-        )
-    for link in range(-1, p.getNumJoints(body_id, physicsClientId=client)):
-        if asset.color_rgba is not None:
-            p.changeVisualShape(body_id, link, rgbaColor=asset.color_rgba, physicsClientId=client)
-        if asset.texture is not None:
-            texture_id = textures.id(asset.texture)
-            p.changeVisualShape(body_id, link, textureUniqueId=texture_id, physicsClientId=client)
-    return int(body_id)
-
-
-Mesh = tuple[list[Vec3], list[Vec3], list[Vec2], list[int]]
-"""Vertices, normals, texture coordinates and triangle indices (counter-clockwise outside)."""
-
-
-def _box_mesh(size_m: Vec3) -> Mesh:
-    """A box centred on the origin whose faces repeat the texture every TEXTURE_REPEAT_M."""
-    vertices: list[Vec3] = []
-    normals: list[Vec3] = []
-    uvs: list[Vec2] = []
-    indices: list[int] = []
-    half = [s / 2 for s in size_m]
-    for axis in range(3):
-        u_axis, v_axis = (axis + 1) % 3, (axis + 2) % 3
-        for sign in (1.0, -1.0):
-            corners = [(-1, -1), (1, -1), (1, 1), (-1, 1)]
-            if sign < 0:
-                corners.reverse()
-            start = len(vertices)
-            for cu, cv in corners:
-                point = [0.0, 0.0, 0.0]
-                point[axis] = sign * half[axis]
-                point[u_axis] = cu * half[u_axis]
-                point[v_axis] = cv * half[v_axis]
-                normal = [0.0, 0.0, 0.0]
-                normal[axis] = sign
-                vertices.append((point[0], point[1], point[2]))
-                normals.append((normal[0], normal[1], normal[2]))
-                uvs.append(
-                    (
-                        (cu + 1) * half[u_axis] / TEXTURE_REPEAT_M,
-                        (cv + 1) * half[v_axis] / TEXTURE_REPEAT_M,
-                    )
-                )
-            indices += [start, start + 1, start + 2, start, start + 2, start + 3]
-    return vertices, normals, uvs, indices
-
-
-def _cylinder_mesh(radius_m: float, height_m: float) -> Mesh:
-    """A vertical cylinder centred on the origin, texture repeating every TEXTURE_REPEAT_M."""
-    vertices: list[Vec3] = []
-    normals: list[Vec3] = []
-    uvs: list[Vec2] = []
-    indices: list[int] = []
-    n, half = _CYLINDER_SEGMENTS, height_m / 2
-    angles = [2 * math.pi * k / n for k in range(n + 1)]
-    for angle in angles:
-        c, s = math.cos(angle), math.sin(angle)
-        u = radius_m * angle / TEXTURE_REPEAT_M
-        for z in (-half, half):
-            vertices.append((radius_m * c, radius_m * s, z))
-            normals.append((c, s, 0.0))
-            uvs.append((u, (z + half) / TEXTURE_REPEAT_M))
-    for k in range(n):
-        b0, t0, b1, t1 = 2 * k, 2 * k + 1, 2 * k + 2, 2 * k + 3
-        indices += [b0, b1, t1, b0, t1, t0]
-    for z, sign in ((half, 1.0), (-half, -1.0)):
-        centre = len(vertices)
-        vertices.append((0.0, 0.0, z))
-        normals.append((0.0, 0.0, sign))
-        uvs.append((0.5, 0.5))
-        for angle in angles:
-            c, s = math.cos(angle), math.sin(angle)
-            vertices.append((radius_m * c, radius_m * s, z))
-            normals.append((0.0, 0.0, sign))
-            uvs.append(
-                (0.5 + radius_m * c / TEXTURE_REPEAT_M, 0.5 + radius_m * s / TEXTURE_REPEAT_M)
-            )
-        for k in range(n):
-            a, b = centre + 1 + k, centre + 2 + k
-            indices += [centre, a, b] if sign > 0 else [centre, b, a]
-    return vertices, normals, uvs, indices

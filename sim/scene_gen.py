@@ -35,7 +35,6 @@ import numpy as np
 from scipy import ndimage
 
 from sim.scene import (
-    SCENE_SETS,
     Box,
     Ceiling,
     Doorway,
@@ -49,8 +48,8 @@ from sim.scene import (
     Table,
     Vec2,
     Wall,
-    scene_to_yaml,
 )
+from sim.scene_files import SCENE_SETS, scene_to_yaml
 
 Style = Literal["train", "novel", "enfilade"]
 Rect = tuple[float, float, float, float]

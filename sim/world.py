@@ -14,7 +14,8 @@ from flight.types import FullStateSetpoint, VehicleState
 from sim.backends import LockstepClock, SimPoseSource, SimVehicle
 from sim.camera import SimCamera
 from sim.physics import Physics
-from sim.scene import Scene, build_scene
+from sim.scene import Scene
+from sim.scene_build import build_scene
 from sim.vehicle_params import load_vehicle
 
 CLEARANCE_HORIZON_M = 50.0

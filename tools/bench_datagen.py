@@ -32,7 +32,7 @@ from perception.dataset import read_manifest
 from perception.files import SHIPPED_MODEL
 from sim.expert_maps import CACHE_DIR as MAPS_DIR
 from sim.expert_maps import profile_maps
-from sim.scene import load_scene, scene_names
+from sim.scene_files import load_scene, scene_names
 from tools.worktree import checked_out
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -19,7 +19,7 @@ from planning.slope_paths import slope_limited_paths
 from sim.episode_runner import run_episode
 from sim.episode_sampler import draw_episodes
 from sim.policies import make_sim_policy
-from sim.scene import load_scene, scene_names
+from sim.scene_files import load_scene, scene_names
 
 EPISODES = 3
 

@@ -22,7 +22,7 @@ from flight.sim_profile import load_sim_profile
 from sim.episode_runner import FlightLogRequest, run_episode
 from sim.episode_sampler import draw_episodes
 from sim.policies import make_sim_policy
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 
 PAIRS = 4
 SCENE = "novel_0"

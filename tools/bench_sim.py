@@ -11,7 +11,7 @@ import time
 from flight.sim_profile import load_sim_profile
 from flight.types import FullStateSetpoint
 from sim.physics import Physics
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 from sim.vehicle_params import load_vehicle
 from sim.world import SimWorld
 

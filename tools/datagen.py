@@ -69,7 +69,8 @@ from sim.camera import SimCamera
 from sim.episode_runner import with_time_limit
 from sim.episode_sampler import COARSE_FACTOR, Episode, draw_episodes
 from sim.policies import make_sim_policy
-from sim.scene import Scene, load_scene, scene_names
+from sim.scene import Scene
+from sim.scene_files import load_scene, scene_names
 from sim.world import StartBlockedError, WorldPool
 
 EPISODE_SEED_OFFSET = 1_000_000  # keeps data episodes apart from evaluation seeds

@@ -33,7 +33,8 @@ from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
 from sim.episode_runner import FlightLogRequest, run_episode, with_time_limit
 from sim.episode_sampler import Episode, draw_episodes
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
-from sim.scene import Scene, load_scene, scene_names
+from sim.scene import Scene
+from sim.scene_files import load_scene, scene_names
 from tools.eval_report import format_table, summarise
 
 _worker_profile: SimProfile | None = None

@@ -36,7 +36,7 @@ from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from flightlog.reader import read_log
 from flightlog.summary import events
 from sim.episode_sampler import Episode, draw_episodes
-from sim.scene import load_scene, scene_names
+from sim.scene_files import load_scene, scene_names
 from tools.evaluate import fly_episode, log_name, model_sha256
 
 FAULT_AT_S = 1.0

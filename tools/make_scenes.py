@@ -1,7 +1,7 @@
 """``python -m tools.make_scenes``: regenerate the named scene sets' YAML files.
 
 Writes ``configs/scenes/<name>.yaml`` for every scene of every set in
-:data:`sim.scene.SCENE_SETS`, each from its fixed seed and its set's style
+:data:`sim.scene_files.SCENE_SETS`, each from its fixed seed and its set's style
 (:func:`sim.scene_gen.named_scene_params`). With ``--extra FIRST LAST --out DIR`` it
 writes more training scenes instead, ``DIR/extra_I.yaml`` from seed ``100 + I`` for
 each I from FIRST to LAST (more scene variety for ``tools.datagen``), in the train style
@@ -13,7 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from flight.cli import ArgumentParser
-from sim.scene import SCENE_SETS, SCENES_DIR
+from sim.scene_files import SCENE_SETS, SCENES_DIR
 from sim.scene_gen import generated_yaml, named_scene_params
 
 EXTRA_SEED_BASE = 100

@@ -394,7 +394,7 @@ def _existing(path: Path) -> list[Path]:
 
 def _scene_files(token: str) -> list[Path]:
     """The YAML files of a scene set, scene name or scene path; none if one is missing."""
-    from sim.scene import SCENES_DIR, scene_names
+    from sim.scene_files import SCENES_DIR, scene_names
 
     paths = [
         Path(name) if Path(name).suffix in (".yaml", ".yml") else SCENES_DIR / f"{name}.yaml"

@@ -44,7 +44,8 @@ from perception.dataset import (
 )
 from planning.expert import ExpertPolicy
 from sim.policies import make_sim_policy
-from sim.scene import Scene, load_scene
+from sim.scene import Scene
+from sim.scene_files import load_scene
 
 RECORDED_STATE = (*STATE_ARRAYS, "goal_m")
 

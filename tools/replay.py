@@ -117,7 +117,7 @@ def resimulate(log: FlightLog) -> dict[str, Any]:
 
     from flight.sim_profile import load_sim_profile
     from sim.episode_runner import run_episode
-    from sim.scene import load_scene
+    from sim.scene_files import load_scene
 
     meta = log.metadata
     missing = [key for key in ("scene", "start_m", "goal_m", "config_path") if key not in meta]

@@ -36,7 +36,7 @@ from flight.config import ConfigError
 from flight.faults import Fault, FaultError, FaultSchedule, describe_faults, parse_fault
 from flight.hardware_profile import SITL_PROFILE, FlightProfile, load_flight_profile
 from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 from sim.sitl.aideck import CameraSettings
 from sim.sitl.bus import ControlClient
 from sim.sitl.natnet import MocapSettings

@@ -39,7 +39,8 @@ from flight.camera_config import CameraConfig
 from flight.faults import FaultSchedule
 from flight.types import Pose
 from sim.camera import SimCamera
-from sim.scene import Scene, build_scene
+from sim.scene import Scene
+from sim.scene_build import build_scene
 from sim.sitl.bus import CAMERA, TRUTH, Truth, drain, subscriber
 from sim.sitl.crtp import compress_quaternion
 

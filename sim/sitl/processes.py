@@ -8,7 +8,7 @@ from collections.abc import Callable
 from multiprocessing.synchronize import Event
 
 from flight.faults import Fault, FaultSchedule
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 from sim.sitl.aideck import AiDeckStreamer, CameraSettings
 from sim.sitl.natnet import MocapSettings, NatNetServer
 

@@ -24,7 +24,8 @@ from flight.faults import FaultError, FaultSchedule, parse_fault
 from flight.frames import quat_to_yaw
 from flight.sim_profile import SimProfile
 from sim.physics import Physics
-from sim.scene import Scene, build_scene
+from sim.scene import Scene
+from sim.scene_build import build_scene
 from sim.sitl.battery import Battery
 from sim.sitl.bus import CAMERA, FAULT, TRUTH, Truth
 from sim.sitl.firmware import SimFirmware

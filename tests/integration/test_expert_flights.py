@@ -17,7 +17,7 @@ from planning.astar import astar
 from planning.fields import geodesic_distance
 from sim.episode_sampler import CATEGORIES, Episode, classify, sample_episodes
 from sim.expert_maps import profile_maps
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 from tools.evaluate import fly_episode
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -16,7 +16,7 @@ from flightlog.summary import events
 from sim import fly
 from sim.episode_runner import run_episode
 from sim.policies import make_sim_policy
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 from tools import fault_table
 from tools.fault_table import DETECTED_AS, FAULT_AT_S, TABLE_FAULTS, spec_at
 

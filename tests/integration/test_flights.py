@@ -22,7 +22,7 @@ from flight.sim_profile import load_sim_profile
 from flight.types import Observation, Waypoint
 from planning.polynomial import PiecewisePolynomial
 from sim.episode_runner import run_episode
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 from sim.world import SimWorld
 
 ROOT = Path(__file__).resolve().parents[2]

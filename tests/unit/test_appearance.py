@@ -7,7 +7,7 @@ import pytest
 
 from flight.sim_profile import load_sim_profile
 from sim.appearance import HELD_OUT_KINDS, REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 from sim.scene_gen import STYLES
 from sim.textures import render_recoloured_texture, render_texture
 from sim.world import SimWorld

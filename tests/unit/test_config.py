@@ -10,7 +10,7 @@ import pytest
 
 from flight.config import ConfigError, load_config
 from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from flight.policies import DirectPolicy
 from flight.sim_profile import load_sim_profile
 from flight.types import FlatState, Frame, FullStateSetpoint, Observation, Pose, VehicleState
 from sim.backends import LockstepClock
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 from sim.world import SimWorld
 
 START_M = (0.0, 0.0, 1.0)

@@ -665,7 +665,7 @@ def test_normals_of_the_rendered_floor_match_the_camera_pitch() -> None:
     from flight.sim_profile import load_sim_profile
     from flight.types import Pose
     from perception.pretrain import _rotation
-    from sim.scene import load_scene
+    from sim.scene_files import load_scene
     from sim.world import SimWorld
 
     profile = load_sim_profile()

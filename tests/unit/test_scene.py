@@ -12,24 +12,9 @@ import pybullet as p
 import pytest
 
 from flight.config import ConfigError
-from sim.scene import (
-    SCENES_DIR,
-    Asset,
-    Box,
-    Ceiling,
-    Doorway,
-    Pillar,
-    Pole,
-    Scene,
-    Shelf,
-    Table,
-    Wall,
-    build_scene,
-    load_scene,
-    scene_names,
-    scene_set,
-    scene_to_yaml,
-)
+from sim.scene import Asset, Box, Ceiling, Doorway, Pillar, Pole, Scene, Shelf, Table, Wall
+from sim.scene_build import build_scene
+from sim.scene_files import SCENES_DIR, load_scene, scene_names, scene_set, scene_to_yaml
 from sim.textures import TEXTURE_KINDS, procedural_texture_file, render_texture
 
 TOL_M = 1e-6

@@ -13,7 +13,9 @@ from scipy import ndimage
 from flight.camera_config import CameraConfig
 from flight.types import Pose
 from sim.camera import SimCamera
-from sim.scene import SCENE_SETS, SCENES_DIR, Scene, build_scene, load_scene
+from sim.scene import Scene
+from sim.scene_build import build_scene
+from sim.scene_files import SCENE_SETS, SCENES_DIR, load_scene
 from sim.scene_gen import STYLES, generate_scene, generated_yaml, named_scene_params
 from sim.textures import TEXTURE_KINDS, parse_procedural
 

@@ -11,7 +11,7 @@ import pybullet as p
 from flight.loop import NavigationLoop
 from flight.policies import DirectPolicy
 from flight.sim_profile import load_sim_profile
-from sim.scene import load_scene
+from sim.scene_files import load_scene
 from sim.world import CLEARANCE_HORIZON_M, SimWorld, WorldPool
 
 # A fixed two-link body: a small box at its base and a post on a link 3 m away in x.
