@@ -60,62 +60,84 @@ def load_config(path: str | Path, schema: type[T]) -> T:
 
 def parse(value: Any, schema: Any, source: str, key: str) -> Any:
     """Convert a parsed YAML value to ``schema``; errors name ``source`` and ``key``."""
-    where = f"{source}: key '{key or '<root>'}'"
     origin = typing.get_origin(schema)
     if dataclasses.is_dataclass(schema) and isinstance(schema, type):
         return _parse_dataclass(value, schema, source, key)
     if origin is Literal:
-        allowed = typing.get_args(schema)
-        if value not in allowed:
-            raise ConfigError(f"{where} must be one of {list(allowed)}, got {value!r}")
-        return value
+        return _parse_literal(value, typing.get_args(schema), _where(source, key))
     if origin in (typing.Union, types.UnionType):
-        options = typing.get_args(schema)
-        if value is None and type(None) in options:
-            return None
-        non_none = [option for option in options if option is not type(None)]
-        errors = []
-        for option in non_none:
-            try:
-                return parse(value, option, source, key)
-            except ConfigError as error:
-                errors.append(str(error))
-        raise ConfigError(errors[0] if len(errors) == 1 else f"{where}: {'; '.join(errors)}")
+        return _parse_union(value, typing.get_args(schema), source, key)
     if origin is dict:
-        key_type, value_type = typing.get_args(schema)
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where} must be a mapping, got {value!r}")
-        return {
-            parse(k, key_type, source, f"{key}.{k}"): parse(v, value_type, source, f"{key}.{k}")
-            for k, v in value.items()
-        }
+        return _parse_mapping(value, typing.get_args(schema), source, key)
     if origin is tuple:
-        args = typing.get_args(schema)
-        if not isinstance(value, list | tuple):
-            raise ConfigError(f"{where} must be a list, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(parse(v, args[0], source, f"{key}[{i}]") for i, v in enumerate(value))
-        if len(value) != len(args):
-            raise ConfigError(f"{where} must be a list of {len(args)} values, got {value!r}")
-        items = enumerate(zip(value, args, strict=True))
-        return tuple(parse(v, a, source, f"{key}[{i}]") for i, (v, a) in items)
-    if schema is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{where} must be a number, got {value!r}")
-        return float(value)
-    if schema is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where} must be an integer, got {value!r}")
-        return value
-    if schema is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where} must be true or false, got {value!r}")
-        return value
-    if schema is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} must be a string, got {value!r}")
-        return value
+        return _parse_tuple(value, typing.get_args(schema), source, key)
+    if schema in _SCALARS:
+        return _parse_scalar(value, schema, _where(source, key))
     raise TypeError(f"unsupported config type {schema!r} at {key}")
+
+
+def _where(source: str, key: str) -> str:
+    return f"{source}: key '{key or '<root>'}'"
+
+
+def _parse_literal(value: Any, allowed: tuple[Any, ...], where: str) -> Any:
+    if value not in allowed:
+        raise ConfigError(f"{where} must be one of {list(allowed)}, got {value!r}")
+    return value
+
+
+def _parse_union(value: Any, options: tuple[Any, ...], source: str, key: str) -> Any:
+    """The first option that parses (None for None where the union allows it)."""
+    if value is None and type(None) in options:
+        return None
+    errors = []
+    for option in (option for option in options if option is not type(None)):
+        try:
+            return parse(value, option, source, key)
+        except ConfigError as error:
+            errors.append(str(error))
+    raise ConfigError(
+        errors[0] if len(errors) == 1 else f"{_where(source, key)}: {'; '.join(errors)}"
+    )
+
+
+def _parse_mapping(value: Any, types_: tuple[Any, ...], source: str, key: str) -> dict[Any, Any]:
+    key_type, value_type = types_
+    if not isinstance(value, dict):
+        raise ConfigError(f"{_where(source, key)} must be a mapping, got {value!r}")
+    return {
+        parse(k, key_type, source, f"{key}.{k}"): parse(v, value_type, source, f"{key}.{k}")
+        for k, v in value.items()
+    }
+
+
+def _parse_tuple(value: Any, args: tuple[Any, ...], source: str, key: str) -> tuple[Any, ...]:
+    """A list as a tuple: of any length (``tuple[X, ...]``) or of exactly the types given."""
+    where = _where(source, key)
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"{where} must be a list, got {value!r}")
+    if len(args) == 2 and args[1] is Ellipsis:
+        return tuple(parse(v, args[0], source, f"{key}[{i}]") for i, v in enumerate(value))
+    if len(value) != len(args):
+        raise ConfigError(f"{where} must be a list of {len(args)} values, got {value!r}")
+    items = enumerate(zip(value, args, strict=True))
+    return tuple(parse(v, a, source, f"{key}[{i}]") for i, (v, a) in items)
+
+
+_SCALARS: dict[type, tuple[tuple[type, ...], str]] = {
+    float: ((int, float), "a number"),
+    int: ((int,), "an integer"),
+    bool: ((bool,), "true or false"),
+    str: ((str,), "a string"),
+}
+"""Each scalar type: the YAML values it takes, and how an error names it."""
+
+
+def _parse_scalar(value: Any, schema: type, where: str) -> Any:
+    accepted, name = _SCALARS[schema]
+    if (isinstance(value, bool) and schema is not bool) or not isinstance(value, accepted):
+        raise ConfigError(f"{where} must be {name}, got {value!r}")
+    return float(typing.cast(float, value)) if schema is float else value
 
 
 def _parse_dataclass(value: Any, schema: type[T], source: str, key: str) -> T:

@@ -11,12 +11,13 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Literal, Protocol
 
 import numpy as np
 
 from flight.events import EventLog, FlightEvent
-from flight.failsafe import FailsafeConfig, FlightMonitor, HealthProbes
+from flight.failsafe import FailsafeConfig, FlightMonitor, HealthProbes, Verdict
 from flight.frames import heading_to_world, quat_to_yaw, world_to_heading
 from flight.geofence import PATH_SAMPLES, Geofence, GeofenceError
 from flight.interfaces import Camera, Clock, Policy, Vehicle
@@ -183,6 +184,38 @@ class FlightResult:
         return len(self.decisions)
 
 
+class Phase(Enum):
+    """What the loop is doing between its outcomes."""
+
+    NAVIGATING = "navigating"
+    """Flying the policy's decisions."""
+    HOLDING = "holding"
+    """Braked on the monitor's hold, until it sees nothing wrong (or lands)."""
+
+
+@dataclass
+class _Flight:
+    """One :meth:`NavigationLoop.fly_to` in progress: its phase, plan and decisions."""
+
+    goal: np.ndarray
+    start_s: float
+    pacer: Pacer
+    events: EventLog
+    monitor: FlightMonitor
+    decision_timeout_s: float
+    state: VehicleState
+    plan: PiecewisePolynomial
+    plan_start_s: float
+    next_replan_s: float
+    asked_s: float
+    next_timing_s: float
+    phase: Phase = Phase.NAVIGATING
+    pending: Future[tuple[Observation, _Proposal]] | None = None
+    decisions: list[Decision] = field(default_factory=list)
+    track: list[list[float]] = field(default_factory=list)
+    outcome: Outcome | None = None
+
+
 class NavigationLoop:
     """Flies to a goal through the policy, the view cone, min-snap planning and setpoints."""
 
@@ -231,14 +264,15 @@ class NavigationLoop:
     def fly_to(self, goal_m: Sequence[float]) -> FlightResult:
         """Fly from the current hover to ``goal_m`` (world frame) and return the outcome.
 
+        Each tick (:meth:`_tick`) judges the flight, takes the monitor's transitions
+        between navigating and holding, asks for and adopts decisions, and streams the
+        plan's setpoint, until an outcome ends it (:meth:`_finish`).
+
         Raises:
             GeofenceError: the start or the goal lies outside the fence; nothing was sent.
         """
         goal = np.asarray(goal_m, dtype=float)
-        config = self._config
-        pacer = Pacer(self._clock, config.setpoint_rate_hz)
         state = self._vehicle.state()
-        start_s = plan_start_s = next_replan_s = self._clock.now_s()
         fence = self._fence
         if fence is not None:
             for name, point in (("start", state.position_m), ("goal", goal)):
@@ -246,100 +280,153 @@ class NavigationLoop:
                     raise GeofenceError(
                         f"the {name} {np.round(point, 3).tolist()} is outside {fence.describe()}"
                     )
+        start_s = self._clock.now_s()
         events = self._events or EventLog(start_s, self._observer)
         self._active_events = events
-        monitor = FlightMonitor(self._failsafe, events, self._probes, fence)
-        decision_timeout_s = self._failsafe.perception.after_s
-        plan = _hold(state)
-        decisions: list[Decision] = []
-        track: list[list[float]] = []
-        outcome: Outcome | None = None
-        observer = self._observer
+        flight = _Flight(
+            goal=goal,
+            start_s=start_s,
+            pacer=Pacer(self._clock, self._config.setpoint_rate_hz),
+            events=events,
+            monitor=FlightMonitor(self._failsafe, events, self._probes, fence),
+            decision_timeout_s=self._failsafe.perception.after_s,
+            state=state,
+            plan=_hold(state),
+            plan_start_s=start_s,
+            next_replan_s=start_s,
+            asked_s=start_s,
+            next_timing_s=start_s + TIMING_WINDOW_S,
+        )
         events.event(start_s, "navigate", f"to the goal {np.round(goal, 3).tolist()}")
-        next_timing_s = start_s + TIMING_WINDOW_S
-        pending: Future[tuple[Observation, _Proposal]] | None = None
-        asked_s = start_s
-        holding = False
-        while outcome is None:
-            now_s = pacer.next_tick()
-            with pacer.stage("tick"):
-                state = self._vehicle.state()
-                track.append([now_s, *state.position_m])
-                outcome = self._episode_outcome(now_s, start_s, state, goal)
-                verdict = monitor.check(now_s, state)
-                if outcome is None and verdict.action == "land":
-                    outcome = "landed"
-                    events.event(now_s, "failsafe", f"land: {verdict.reason}", "warning")
-                elif outcome == "timeout" and holding:
-                    outcome = "holding"
-                if outcome is not None and observer is not None:
-                    observer.tick(now_s, state, None)
-                if outcome is None:
-                    current, current_plan = plan.sample(now_s - plan_start_s), plan
-                    if verdict.action == "hold" and not holding:
-                        holding = True
-                        plan, plan_start_s = self._hand_over(self._brake(current))
-                        events.event(now_s, "failsafe", f"hold: {verdict.reason}", "warning")
-                    elif verdict.action is None and holding:
-                        holding, next_replan_s = False, now_s
-                        events.event(now_s, "failsafe", "resume navigation")
-                    may_ask = not (holding and verdict.hold_policy)
-                    if pending is None and now_s >= next_replan_s and may_ask:
-                        pending, asked_s = self._ask(now_s, state, current, goal), now_s
-                    if pending is not None and pending.done():
-                        with pacer.stage("decide"):
-                            adopted = self._adopt(pending, current, goal, now_s, monitor)
-                        pending = None
-                        next_replan_s = (asked_s if adopted else now_s) + config.replan_period_s
-                        if adopted is None:
-                            plan, plan_start_s = self._hand_over(self._brake(current))
-                        else:
-                            observation, decision = adopted
-                            decisions.append(decision)
-                            plan, plan_start_s = self._hand_over(decision.plan)
-                            holding = False
-                            if observer is not None:
-                                observer.decision(observation, decision)
-                    elif pending is not None and now_s - asked_s > decision_timeout_s:
-                        pending.cancel()
-                        pending, next_replan_s = None, now_s
-                        detail = f"no waypoint after {decision_timeout_s} s"
-                        events.event(now_s, "decision-timeout", detail, "warning")
-                        monitor.perception(now_s, True, detail)
-                    if plan is not current_plan:  # a new plan starts now
-                        current = plan.sample(0.0)
-                    setpoint = setpoint_from_flat(current)
-                    if self._plan_sink is None:
-                        with pacer.stage("setpoint"):
-                            self._vehicle.send_setpoint(setpoint)
-                    if observer is not None:
-                        observer.tick(now_s, state, setpoint)
-            if observer is not None and now_s >= next_timing_s:
-                observer.timing(now_s, pacer.window_report(), TIMING_WINDOW_S)
-                next_timing_s += TIMING_WINDOW_S
+        while flight.outcome is None:
+            now_s = flight.pacer.next_tick()
+            with flight.pacer.stage("tick"):
+                self._tick(flight, now_s)
+            if self._observer is not None and now_s >= flight.next_timing_s:
+                self._observer.timing(now_s, flight.pacer.window_report(), TIMING_WINDOW_S)
+                flight.next_timing_s += TIMING_WINDOW_S
+        return self._finish(flight)
+
+    def _tick(self, flight: _Flight, now_s: float) -> None:
+        """One tick of the flight: judge, transition, decide, stream."""
+        state = flight.state = self._vehicle.state()
+        flight.track.append([now_s, *state.position_m])
+        verdict = self._judge(flight, now_s, state)
+        if flight.outcome is not None:
+            if self._observer is not None:
+                self._observer.tick(now_s, state, None)
+            return
+        current, current_plan = flight.plan.sample(now_s - flight.plan_start_s), flight.plan
+        self._transition(flight, now_s, verdict, current)
+        self._decide(flight, now_s, state, current, verdict)
+        if flight.plan is not current_plan:  # a new plan starts now
+            current = flight.plan.sample(0.0)
+        setpoint = setpoint_from_flat(current)
+        if self._plan_sink is None:
+            with flight.pacer.stage("setpoint"):
+                self._vehicle.send_setpoint(setpoint)
+        if self._observer is not None:
+            self._observer.tick(now_s, state, setpoint)
+
+    def _judge(self, flight: _Flight, now_s: float, state: VehicleState) -> Verdict:
+        """The episode's outcome so far (a failsafe landing is one) and the monitor's verdict."""
+        outcome = self._episode_outcome(now_s, flight.start_s, state, flight.goal)
+        verdict = flight.monitor.check(now_s, state)
+        if outcome is None and verdict.action == "land":
+            outcome = "landed"
+            flight.events.event(now_s, "failsafe", f"land: {verdict.reason}", "warning")
+        elif outcome == "timeout" and flight.phase is Phase.HOLDING:
+            outcome = "holding"
+        flight.outcome = outcome
+        return verdict
+
+    def _transition(
+        self, flight: _Flight, now_s: float, verdict: Verdict, current: FlatState
+    ) -> None:
+        """Navigating -> holding (brake where the plan is) on a hold verdict; back once the
+        monitor sees nothing wrong (a decision is asked for at once)."""
+        if verdict.action == "hold" and flight.phase is Phase.NAVIGATING:
+            flight.phase = Phase.HOLDING
+            flight.plan, flight.plan_start_s = self._hand_over(self._brake(current))
+            flight.events.event(now_s, "failsafe", f"hold: {verdict.reason}", "warning")
+        elif verdict.action is None and flight.phase is Phase.HOLDING:
+            flight.phase, flight.next_replan_s = Phase.NAVIGATING, now_s
+            flight.events.event(now_s, "failsafe", "resume navigation")
+
+    def _decide(
+        self,
+        flight: _Flight,
+        now_s: float,
+        state: VehicleState,
+        current: FlatState,
+        verdict: Verdict,
+    ) -> None:
+        """Ask for a decision when one is due (not while a hold keeps the policy out), adopt
+        it when it is ready, or give it up after the decision timeout."""
+        may_ask = not (flight.phase is Phase.HOLDING and verdict.hold_policy)
+        if flight.pending is None and now_s >= flight.next_replan_s and may_ask:
+            flight.pending, flight.asked_s = self._ask(now_s, state, current, flight.goal), now_s
+        if flight.pending is not None and flight.pending.done():
+            self._take(flight, flight.pending, now_s, current)
+        elif flight.pending is not None and now_s - flight.asked_s > flight.decision_timeout_s:
+            flight.pending.cancel()
+            flight.pending, flight.next_replan_s = None, now_s
+            detail = f"no waypoint after {flight.decision_timeout_s} s"
+            flight.events.event(now_s, "decision-timeout", detail, "warning")
+            flight.monitor.perception(now_s, True, detail)
+
+    def _take(
+        self,
+        flight: _Flight,
+        pending: Future[tuple[Observation, _Proposal]],
+        now_s: float,
+        current: FlatState,
+    ) -> None:
+        """Adopt a ready decision's plan (navigating again), or brake and hold if it failed."""
+        with flight.pacer.stage("decide"):
+            adopted = self._adopt(pending, current, flight.goal, now_s, flight.monitor)
+        flight.pending = None
+        flight.next_replan_s = (flight.asked_s if adopted else now_s) + self._config.replan_period_s
+        if adopted is None:
+            flight.plan, flight.plan_start_s = self._hand_over(self._brake(current))
+            return
+        observation, decision = adopted
+        flight.decisions.append(decision)
+        flight.plan, flight.plan_start_s = self._hand_over(decision.plan)
+        flight.phase = Phase.NAVIGATING
+        if self._observer is not None:
+            self._observer.decision(observation, decision)
+
+    def _finish(self, flight: _Flight) -> FlightResult:
+        """The outcome's event and its ending (hover or land at the goal, land on a
+        failsafe), and the flight's result."""
+        track, outcome, events = flight.track, flight.outcome, flight.events
+        assert outcome is not None
         positions = np.asarray(track)[:, 1:]
-        time_s = track[-1][0] - start_s
-        final_distance_m = float(np.linalg.norm(positions[-1] - goal))
+        end_s = track[-1][0]
+        time_s = end_s - flight.start_s
+        final_distance_m = float(np.linalg.norm(positions[-1] - flight.goal))
         path_length_m = float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
         level = "info" if outcome == "reached" else "warning"
         detail = f"{outcome} after {time_s:.2f} s, {final_distance_m:.3f} m away"
-        events.event(track[-1][0], outcome, detail, level)
+        events.event(end_s, outcome, detail, level)
+        moving = flight.plan.sample(end_s - flight.plan_start_s)
         if outcome == "reached":
-            moving = plan.sample(track[-1][0] - plan_start_s)
-            self._after_arrival(goal, quat_to_yaw(state.quat_xyzw), track, moving)
+            self._after_arrival(flight.goal, quat_to_yaw(flight.state.quat_xyzw), track, moving)
         elif outcome == "landed":
-            self._stop_moving(plan.sample(track[-1][0] - plan_start_s), track)
+            self._stop_moving(moving, track)
             self.land(track)
+        fence, flown = self._fence, np.asarray(track)
         return FlightResult(
             outcome=outcome,
             time_s=time_s,
             final_distance_m=final_distance_m,
             path_length_m=path_length_m,
-            decisions=decisions,
-            timing=pacer.report(),
-            track=np.asarray(track),
+            decisions=flight.decisions,
+            timing=flight.pacer.report(),
+            track=flown,
             events=list(events.events),
-            inside_fence=None if fence is None else fence.contains_path(np.asarray(track)[:, 1:]),
+            inside_fence=None if fence is None else fence.contains_path(flown[:, 1:]),
         )
 
     def _hand_over(self, plan: PiecewisePolynomial) -> tuple[PiecewisePolynomial, float]:

@@ -19,7 +19,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import zmq
@@ -65,9 +65,27 @@ def serve(
     from perception.policy import LearnedPolicy
 
     path = Path(model_path or SHIPPED_MODEL)
-    policy = LearnedPolicy(load_model(path))
-    sha256 = file_sha256(path)
+    answers = _Answers(LearnedPolicy(load_model(path)), file_sha256(path), faults)
     context: zmq.Context[Any] = zmq.Context.instance()
+    socket = _server_socket(context, keys)
+    monitor = socket.get_monitor_socket(HANDSHAKE_FAILURES)
+    socket.bind(bind)
+    print(f"{READY} {socket.getsockopt_string(zmq.LAST_ENDPOINT)} model {path}", flush=True)
+    poller = zmq.Poller()
+    poller.register(socket, zmq.POLLIN)
+    poller.register(monitor, zmq.POLLIN)
+    while True:
+        ready = dict(poller.poll())
+        if monitor in ready:
+            event = recv_monitor_message(monitor)
+            answers.refused_clients += 1
+            print(f"perception worker: refused a client ({event['event']!r})", file=sys.stderr)
+        if socket in ready:
+            socket.send_string(json.dumps(answers.answer(socket.recv_multipart())))
+
+
+def _server_socket(context: zmq.Context[Any], keys: Path | None) -> zmq.Socket[Any]:
+    """The worker's REP socket: a size limit on requests and, with ``keys``, CURVE."""
     socket: zmq.Socket[Any] = context.socket(zmq.REP)
     socket.setsockopt(zmq.LINGER, 0)
     socket.setsockopt(zmq.MAXMSGSIZE, MAX_REQUEST_BYTES)
@@ -77,55 +95,71 @@ def serve(
         authenticator.configure_curve(domain="*", location=str(keys))
         socket.curve_publickey, socket.curve_secretkey = server_keys(keys)
         socket.curve_server = True
-    monitor = socket.get_monitor_socket(HANDSHAKE_FAILURES)
-    socket.bind(bind)
-    print(f"{READY} {socket.getsockopt_string(zmq.LAST_ENDPOINT)} model {path}", flush=True)
-    poller = zmq.Poller()
-    poller.register(socket, zmq.POLLIN)
-    poller.register(monitor, zmq.POLLIN)
-    first_request_s: float | None = None
-    refused = refused_clients = 0
-    while True:
-        ready = dict(poller.poll())
-        if monitor in ready:
-            event = recv_monitor_message(monitor)
-            refused_clients += 1
-            print(f"perception worker: refused a client ({event['event']!r})", file=sys.stderr)
-        if socket not in ready:
-            continue
-        frames = socket.recv_multipart()
+    return socket
+
+
+class _WaypointModel(Protocol):
+    """What the worker asks of the learned policy (``perception.policy.LearnedPolicy``)."""
+
+    def waypoint(
+        self,
+        rgb: np.ndarray,
+        goal_heading_m: np.ndarray,
+        velocity_heading_mps: np.ndarray,
+        yaw_rate_radps: float,
+    ) -> Waypoint: ...
+
+
+class _Answers:
+    """The worker's answer to each request: a ping's status, or the waypoint for a frame
+    (with the rehearsed faults); a request it cannot serve gets an error and is counted."""
+
+    def __init__(self, policy: _WaypointModel, model_sha256: str, faults: Sequence[Fault]) -> None:
+        self._policy = policy
+        self._sha256 = model_sha256
+        self._faults = faults
+        self._first_request_s: float | None = None
+        self.refused = 0
+        self.refused_clients = 0
+
+    def answer(self, frames: list[bytes]) -> dict[str, Any]:
         try:
             header = _header(frames)
             if header.get("ping"):
-                answer: dict[str, Any] = {
+                return {
                     "ready": True,
-                    "model_sha256": sha256,
-                    "refused": refused,
-                    "refused_clients": refused_clients,
+                    "model_sha256": self._sha256,
+                    "refused": self.refused,
+                    "refused_clients": self.refused_clients,
                 }
-            else:
-                started = time.perf_counter()
-                first_request_s = started if first_request_s is None else first_request_s
-                since_s = started - first_request_s
-                if any(f.kind == "policy-timeout" and f.active(since_s) for f in faults):
-                    time.sleep(STALL_S)
-                rgb = np.frombuffer(frames[1], np.uint8).reshape(header["shape"])
-                waypoint = policy.waypoint(
-                    rgb,
-                    np.array(header["goal_heading_m"]),
-                    np.array(header["velocity_heading_mps"]),
-                    float(header["yaw_rate_radps"]),
-                )
-                if any(f.kind == "policy-nan" and f.active(since_s) for f in faults):
-                    waypoint = Waypoint(np.full(3, np.nan), float("nan"))
-                answer = {
-                    "waypoint": waypoint.as_array().tolist(),
-                    "latency_ms": (time.perf_counter() - started) * 1000.0,
-                }
+            return self._waypoint(header, frames)
         except Exception as error:  # a request it cannot serve is answered; the worker goes on
-            refused += 1
-            answer = {"error": f"bad request: {type(error).__name__}: {error}"}
-        socket.send_string(json.dumps(answer))
+            self.refused += 1
+            return {"error": f"bad request: {type(error).__name__}: {error}"}
+
+    def _waypoint(self, header: dict[str, Any], frames: list[bytes]) -> dict[str, Any]:
+        started = time.perf_counter()
+        if self._first_request_s is None:
+            self._first_request_s = started
+        since_s = started - self._first_request_s
+        if self._faulty("policy-timeout", since_s):
+            time.sleep(STALL_S)
+        rgb = np.frombuffer(frames[1], np.uint8).reshape(header["shape"])
+        waypoint = self._policy.waypoint(
+            rgb,
+            np.array(header["goal_heading_m"]),
+            np.array(header["velocity_heading_mps"]),
+            float(header["yaw_rate_radps"]),
+        )
+        if self._faulty("policy-nan", since_s):
+            waypoint = Waypoint(np.full(3, np.nan), float("nan"))
+        return {
+            "waypoint": waypoint.as_array().tolist(),
+            "latency_ms": (time.perf_counter() - started) * 1000.0,
+        }
+
+    def _faulty(self, kind: str, since_s: float) -> bool:
+        return any(fault.kind == kind and fault.active(since_s) for fault in self._faults)
 
 
 def _header(frames: list[bytes]) -> dict[str, Any]:
