@@ -55,6 +55,26 @@ def is_finished(path: Path) -> bool:
         return stream.read() == MCAP_MAGIC
 
 
+def _log_file(path: Path) -> Path:
+    """``path`` if it is an MCAP file, whole or cut short.
+
+    Raises:
+        FileNotFoundError: there is nothing at ``path``.
+        ValueError: it is a folder, or a file that does not start as MCAP files do.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder, not a flight log (an .mcap file)")
+    if not path.is_file():
+        raise FileNotFoundError(f"flight log {path} does not exist")
+    with path.open("rb") as stream:
+        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise ValueError(
+                f"{path} is not a flight log: not an MCAP file (no MCAP magic at its start)"
+            )
+    return path
+
+
 def read_log(path: Path) -> FlightLog:
     """Read a finished flight log.
 
@@ -63,9 +83,7 @@ def read_log(path: Path) -> FlightLog:
         ValueError: the file is not a finished MCAP file (a crashed flight's log must be
             recovered first: ``python -m tools.replay recover``) or has no flight record.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"flight log {path} does not exist")
+    path = _log_file(path)
     if not is_finished(path):
         raise ValueError(
             f"{path} is not a finished MCAP file (cut short by a crash?); recover it with "
@@ -109,14 +127,9 @@ def recover(source: Path, target: Path) -> Recovery:
         FileNotFoundError: ``source`` does not exist.
         ValueError: ``source`` is not an MCAP file, or ``target`` is ``source``.
     """
-    source, target = Path(source), Path(target)
-    if not source.is_file():
-        raise FileNotFoundError(f"flight log {source} does not exist")
+    source, target = _log_file(source), Path(target)
     if target.resolve() == source.resolve():
         raise ValueError("recover writes a new file: give an output path other than the input")
-    with source.open("rb") as stream:
-        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            raise ValueError(f"{source} is not an MCAP file (no MCAP magic at its start)")
     count, stopped_by = 0, None
     schemas: dict[int, int] = {}
     channels: dict[int, int] = {}

@@ -12,6 +12,9 @@ from flightlog.reader import FlightLog
 
 NAVIGATE_EVENT = "navigate"
 OUTCOMES = ("reached", "collided", "timeout", "landed")
+SPEED_FILTER_SAMPLES = 5
+SPEED_WINDOW_S = 0.1
+SPEED_GRID_S = 0.02
 
 
 def poses(
@@ -65,15 +68,12 @@ def summarise(log: FlightLog) -> dict[str, Any]:
     flown = (times >= start_s - 1e-9) & (times <= end_s + 1e-9)
     path = points[flown]
     steps = np.linalg.norm(np.diff(path, axis=0), axis=1) if len(path) > 1 else np.zeros(0)
-    dt = np.diff(times[flown])
-    speeds = steps / np.where(dt > 0, dt, np.inf) if len(steps) else np.zeros(1)
     record = _outcome_record(log)
     goal = record.get("goal") or json.loads(log.metadata.get("goal_m", "null") or "null")
-    final_distance = (
-        float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float)))
-        if goal is not None and len(path)
-        else None
-    )
+    final_distance = record.get("final_distance_m")
+    if final_distance is None and goal is not None and len(path):
+        final_distance = float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float)))
+    moments = {event["kind"]: event["t_s"] for event in reversed(events(log))}
     setpoints = np.array([row.t_s for row in log.messages("/setpoint")])
     setpoints = setpoints[(setpoints >= start_s - 1e-9) & (setpoints <= end_s + 1e-9)]
     gaps_ms = np.diff(setpoints) * 1e3
@@ -85,7 +85,9 @@ def summarise(log: FlightLog) -> dict[str, Any]:
         "distance_flown_m": round(float(steps.sum()), 4),
         "final_distance_m": None if final_distance is None else round(final_distance, 4),
         "min_clearance_m": record.get("min_clearance_m"),
-        "max_speed_mps": round(float(speeds.max()), 4) if len(speeds) else 0.0,
+        "max_speed_mps": round(peak_speed_mps(times[flown], path), 4),
+        "touchdown_s": _after(moments.get("touchdown"), start_s - _origin_s(log)),
+        "motors_off_s": _after(moments.get("motors-off"), start_s - _origin_s(log)),
         "battery_used_v": round(battery[0] - battery[-1], 4) if battery else None,
         "setpoint_rate_hz": round((len(setpoints) - 1) / (setpoints[-1] - setpoints[0]), 3)
         if len(setpoints) > 1 and setpoints[-1] > setpoints[0]
@@ -94,6 +96,30 @@ def summarise(log: FlightLog) -> dict[str, Any]:
         "decisions": len(log.messages("/policy")),
         "events": events(log),
     }
+
+
+def peak_speed_mps(times_s: np.ndarray, path_m: np.ndarray) -> float:
+    """The highest speed of a flown path: positions median-filtered over
+    ``SPEED_FILTER_SAMPLES`` (a pose that jumps for a tick is dropped), then differenced over
+    ``SPEED_WINDOW_S`` (not tick to tick, where a late or early stamp reads as a burst)."""
+    if len(times_s) < SPEED_FILTER_SAMPLES or times_s[-1] - times_s[0] <= SPEED_WINDOW_S:
+        return 0.0
+    windows = np.lib.stride_tricks.sliding_window_view(path_m, SPEED_FILTER_SAMPLES, axis=0)
+    smooth = np.median(windows, axis=-1)
+    middle = times_s[SPEED_FILTER_SAMPLES // 2 : len(times_s) - SPEED_FILTER_SAMPLES // 2]
+    starts = np.arange(middle[0], middle[-1] - SPEED_WINDOW_S, SPEED_GRID_S)
+    if len(starts) == 0:
+        return 0.0
+
+    def at(t_s: np.ndarray) -> np.ndarray:
+        return np.column_stack([np.interp(t_s, middle, smooth[:, axis]) for axis in range(3)])
+
+    moved_m = np.linalg.norm(at(starts + SPEED_WINDOW_S) - at(starts), axis=1)
+    return float(moved_m.max() / SPEED_WINDOW_S)
+
+
+def _after(t_s: float | None, origin_s: float) -> float | None:
+    return None if t_s is None else round(t_s - origin_s, 3)
 
 
 def format_summary(summary: dict[str, Any]) -> str:
@@ -109,6 +135,8 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"final distance     {show(summary['final_distance_m'], ' m')}",
         f"min clearance      {show(summary['min_clearance_m'], ' m')}",
         f"peak speed         {show(summary['max_speed_mps'], ' m/s')}",
+        f"touchdown          {show(summary['touchdown_s'], ' s')} after navigation began"
+        f" (motors off {show(summary['motors_off_s'], ' s')})",
         f"battery used       {show(summary['battery_used_v'], ' V')}",
         f"setpoint rate      {show(summary['setpoint_rate_hz'], ' Hz')}"
         f" (largest gap {show(summary['setpoint_gap_max_ms'], ' ms')})",

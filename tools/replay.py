@@ -244,6 +244,9 @@ def _recover(argv: list[str]) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     reason = "the file was whole" if recovery.stopped_by is None else recovery.stopped_by
+    if recovery.messages == 0:
+        print(f"error: {args.log} holds no complete message ({reason})", file=sys.stderr)
+        return 1
     print(f"{recovery.messages} messages written to {args.out} (reading stopped: {reason})")
     return 0
 

@@ -201,9 +201,11 @@ def test_bad_replay_input_is_refused_with_a_clear_error(
     assert "does not exist" in capsys.readouterr().err
     (tmp_path / "text.mcap").write_text("not a log")
     assert replay.main([str(tmp_path / "text.mcap")]) == 2
-    assert "not a finished MCAP file" in capsys.readouterr().err
+    assert "not a flight log: not an MCAP file" in capsys.readouterr().err
     assert replay.main(["recover", str(tmp_path / "text.mcap"), str(tmp_path / "o.mcap")]) == 2
     assert "no MCAP magic" in capsys.readouterr().err
+    assert replay.main([str(tmp_path)]) == 2
+    assert "is a folder, not a flight log" in capsys.readouterr().err
     assert replay.main([str(missing), "--model", "m.pt"]) == 2
     assert "--model goes with --rerun-perception" in capsys.readouterr().err
 
@@ -222,3 +224,17 @@ def test_evaluate_records_each_episode_when_asked(tmp_path: Path) -> None:
         summary = summarise(log)
         assert summary["outcome"] == record["outcome"]
         assert abs(summary["distance_flown_m"] - record["path_length_m"]) <= 0.01
+
+
+def test_a_cut_short_log_is_named_so_and_one_with_no_message_is_not_recovered(
+    flown: tuple[Path, dict], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = flown[0].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    assert replay.main([str(cut)]) == 2
+    assert "cut short by a crash" in capsys.readouterr().err
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(data[:40])  # the magic and the header: no message
+    assert replay.main(["recover", str(empty), str(tmp_path / "out.mcap")]) == 1
+    assert "holds no complete message" in capsys.readouterr().err

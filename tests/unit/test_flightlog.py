@@ -10,6 +10,7 @@ import pytest
 from flight.pacing import Pacer
 from flightlog.reader import is_finished, read_log
 from flightlog.recorder import FlightRecorder
+from flightlog.summary import peak_speed_mps
 
 
 class StepClock:
@@ -90,3 +91,12 @@ def test_window_reports_cover_only_the_ticks_since_the_last_one() -> None:
     assert second.ticks == 31  # the gap into the window counts, so its first tick is kept
     assert second.gap_max_ms == pytest.approx(200.0) and second.overruns == 1
     assert second.stage_median_ms.keys() == {"tick"} and pacer.report().ticks == 80
+
+
+def test_the_peak_speed_ignores_a_pose_that_jumps_for_one_tick() -> None:
+    times_s = np.arange(0.0, 3.0, 0.01)
+    path_m = np.column_stack([times_s * 1.0, np.zeros_like(times_s), np.ones_like(times_s)])
+    path_m[150, 1] += 0.5  # one mocap frame 0.5 m off: 50 m/s from tick to tick
+    assert peak_speed_mps(times_s, path_m) == pytest.approx(1.0, abs=0.02)
+    path_m[150:, 1] += 0.5  # a step that stays is motion, and shows
+    assert peak_speed_mps(times_s, path_m) > 3.0
