@@ -161,6 +161,13 @@ def evaluate(
         for e in episodes
         if _key(dataclasses.asdict(e)) not in done
     ]
+    if records:
+        print(
+            f"resuming: {len(records)} of {len(episodes)} episodes already flown in "
+            f"{results_path} (delete it to fly them again)",
+            file=sys.stderr,
+            flush=True,
+        )
     started_s = time.monotonic()
     successes = sum(bool(r["success"]) for r in records)
     bar = tqdm(total=len(episodes), initial=len(records), desc="episodes", unit="episode")

@@ -141,4 +141,5 @@ def test_evaluate_writes_the_table_as_json(tmp_path: Path) -> None:
     assert "success%" in completed.stdout
     rerun = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert rerun.returncode == 0  # resumes: every episode is already in the results file
+    assert "resuming" not in completed.stderr and "resuming: 4 of 4 episodes" in rerun.stderr
     assert json.loads(out.read_text())["episodes_detail"] == report["episodes_detail"]
