@@ -69,10 +69,10 @@ def summarise(log: FlightLog) -> dict[str, Any]:
     path = points[flown]
     steps = np.linalg.norm(np.diff(path, axis=0), axis=1) if len(path) > 1 else np.zeros(0)
     record = _outcome_record(log)
-    goal = record.get("goal") or json.loads(log.metadata.get("goal_m", "null") or "null")
+    goal = goal_m(log)
     final_distance = record.get("final_distance_m")
     if final_distance is None and goal is not None and len(path):
-        final_distance = float(np.linalg.norm(path[-1] - np.asarray(goal, dtype=float)))
+        final_distance = float(np.linalg.norm(path[-1] - goal))
     moments = {event["kind"]: event["t_s"] for event in reversed(events(log))}
     setpoints = np.array([row.t_s for row in log.messages("/setpoint")])
     setpoints = setpoints[(setpoints >= start_s - 1e-9) & (setpoints <= end_s + 1e-9)]
@@ -96,6 +96,14 @@ def summarise(log: FlightLog) -> dict[str, Any]:
         "decisions": len(log.messages("/policy")),
         "events": events(log),
     }
+
+
+def goal_m(log: FlightLog) -> np.ndarray | None:
+    """The flight's goal (3,), from its outcome record or its metadata; None if neither says."""
+    goal = _outcome_record(log).get("goal") or json.loads(
+        log.metadata.get("goal_m", "null") or "null"
+    )
+    return None if goal is None else np.asarray(goal, dtype=float)
 
 
 def peak_speed_mps(times_s: np.ndarray, path_m: np.ndarray) -> float:
@@ -135,8 +143,13 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"final distance     {show(summary['final_distance_m'], ' m')}",
         f"min clearance      {show(summary['min_clearance_m'], ' m')}",
         f"peak speed         {show(summary['max_speed_mps'], ' m/s')}",
-        f"touchdown          {show(summary['touchdown_s'], ' s')} after navigation began"
-        f" (motors off {show(summary['motors_off_s'], ' s')})",
+        "touchdown          "
+        + (
+            "none (no landing)"
+            if summary["touchdown_s"] is None and summary["motors_off_s"] is None
+            else f"{show(summary['touchdown_s'], ' s')} after navigation began"
+            f" (motors off {show(summary['motors_off_s'], ' s')})"
+        ),
         f"battery used       {show(summary['battery_used_v'], ' V')}",
         f"setpoint rate      {show(summary['setpoint_rate_hz'], ' Hz')}"
         f" (largest gap {show(summary['setpoint_gap_max_ms'], ' ms')})",

@@ -146,9 +146,11 @@ def test_plots_and_video(flown: tuple[Path, dict], tmp_path: Path) -> None:
     assert (
         replay.main([str(flown[0]), "--plots", str(tmp_path / "plots"), "--video", str(video)]) == 0
     )
-    for name in ("path", "setpoints", "battery", "latency"):
+    for name in ("path", "setpoints", "latency"):
         image = cv2.imread(str(tmp_path / "plots" / f"{name}.png"))
         assert image is not None and image.shape[0] > 200
+    has_telemetry = bool(read_log(flown[0]).messages("/telemetry"))
+    assert (tmp_path / "plots" / "battery.png").exists() == has_telemetry  # no empty panel
     capture = cv2.VideoCapture(str(video))
     frames = 0
     while capture.read()[0]:
