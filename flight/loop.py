@@ -42,8 +42,10 @@ TIMING_WINDOW_S = 1.0  # the observer gets the loop's timing this often (flight 
 LANDING_SETTLE_S = 0.5  # wait after a landing's planned end before stopping the motors
 FAILSAFE_DEFAULTS = FailsafeConfig()
 MIN_LANDING_S = 1.0
-TOUCHDOWN_HEIGHT_M = 0.08
-"""A landing is down once the body is this low (its centre above the floor at z = 0)."""
+TOUCHDOWN_HEIGHT_M = 0.1
+TOUCHDOWN_SPEED_MPS = 0.05
+"""A landing is down once the body is this low (its centre above the floor at z = 0) and no
+longer sinking faster than this."""
 
 # A check run every tick; it returns an outcome that ends the flight, or None.
 EpisodeCheck = Callable[[float, VehicleState], Outcome | None]
@@ -599,7 +601,8 @@ class NavigationLoop:
         while (now_s := pacer.next_tick()) < end_s:
             self._track_tick(now_s, [] if track is None else track, None)
             state = self._vehicle.state()
-            if not down and state.position_m[2] < TOUCHDOWN_HEIGHT_M:
+            resting = abs(float(state.velocity_mps[2])) < TOUCHDOWN_SPEED_MPS
+            if not down and state.position_m[2] < TOUCHDOWN_HEIGHT_M and resting:
                 down = True
                 self._event(now_s, "touchdown", f"at {np.round(state.position_m, 2).tolist()}")
         self._vehicle.stop()

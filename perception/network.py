@@ -86,11 +86,6 @@ class WaypointDecoder(nn.Module):
         self.register_buffer("input_mean", torch.zeros(feature_size + STATE_SIZE))
         self.register_buffer("input_std", torch.ones(feature_size + STATE_SIZE))
 
-    def set_input_statistics(self, inputs: torch.Tensor) -> None:
-        """Standardise inputs with the mean and spread of ``inputs`` (N, F + 8)."""
-        self.input_mean.copy_(inputs.mean(dim=0))
-        self.input_std.copy_(inputs.std(dim=0).clamp_min(1e-3))
-
     def forward(self, features: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         """Waypoints ``[x, y, z, yaw]`` (B, 4) from features (B, F) and state inputs (B, 8)."""
         encoded = self.encoded(features, state)

@@ -68,7 +68,7 @@ def test_flies_the_shipped_model_to_the_goal_and_lands_below_it(
 ) -> None:
     lines: list[str] = []
     flight = start_flight(tmp_path, "--log", str(tmp_path / "flight.mcap"))
-    watch_until(flight, "navigating", lines)
+    watch_until(flight, "navigate:", lines)
     assert flight.wait(120) == 0, "".join(lines)
     record = json.loads((tmp_path / "out.json").read_text())
     assert record["success"] and record["outcome"] == "reached" and record["policy"] == "learned"
@@ -103,7 +103,7 @@ def test_killing_the_perception_worker_in_flight_holds_then_lands(
 ) -> None:
     lines: list[str] = []
     flight = start_flight(tmp_path)
-    watch_until(flight, "navigating", lines)
+    watch_until(flight, "navigate:", lines)
     time.sleep(1.0)
     children = subprocess.run(
         ["ps", "-o", "pid=,args=", "--ppid", str(flight.pid)], capture_output=True, text=True
@@ -150,7 +150,7 @@ def test_uploaded_plans_fly_to_the_goal_on_the_high_level_commander(
     config.write_text(text.replace("trajectory: stream", "trajectory: upload"))
     lines: list[str] = []
     flight = start_flight(tmp_path, config=str(config))
-    watch_until(flight, "navigating", lines)
+    watch_until(flight, "navigate:", lines)
     assert flight.wait(120) == 0, "".join(lines)
     record = json.loads((tmp_path / "out.json").read_text())
     assert record["success"] and record["setpoint_rate_hz"] is None  # nothing streamed
@@ -163,7 +163,7 @@ def test_uploaded_plans_fly_to_the_goal_on_the_high_level_commander(
 def test_ctrl_c_lands_where_it_is(control: ControlClient, tmp_path: Path) -> None:
     lines: list[str] = []
     flight = start_flight(tmp_path)
-    watch_until(flight, "navigating", lines)
+    watch_until(flight, "navigate:", lines)
     time.sleep(1.5)
     flight.send_signal(signal.SIGINT)
     at_interrupt = control.request("status")["position_m"]
@@ -180,7 +180,7 @@ def test_mocap_lost_in_flight_lands_on_the_onboard_estimate(
 ) -> None:
     lines: list[str] = []
     flight = start_flight(tmp_path, "--log", str(tmp_path / "flight.mcap"))
-    watch_until(flight, "navigating", lines)
+    watch_until(flight, "navigate:", lines)
     time.sleep(1.5)
     control.request("fault", spec="mocap-dropout")
     assert flight.wait(60) == 1, "".join(lines)
