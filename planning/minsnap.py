@@ -319,22 +319,6 @@ def solve_segments_linear(
     return np.linalg.solve(matrix, rhs[..., None])[..., 0]
 
 
-def snap_cost(coeffs: np.ndarray, durations_s: np.ndarray | float) -> np.ndarray:
-    """Integral over [0, T] of the squared snap, summed over x, y, z (m^2/s^7).
-
-    Args:
-        coeffs: shape (..., 4, 8), firmware layout.
-        durations_s: durations T in s, broadcasting against ``coeffs.shape[:-2]``.
-
-    Returns:
-        The costs, shape ``coeffs.shape[:-2]``.
-    """
-    snap = np.asarray(coeffs, float)[..., :3, 4:] * np.array([24.0, 120.0, 360.0, 840.0])
-    powers = np.arange(4)[:, None] + np.arange(4)[None, :] + 1
-    gram = np.asarray(durations_s, float)[..., None, None] ** powers / powers
-    return np.einsum("...am,...mn,...an->...", snap, gram, snap)
-
-
 # Peaks of the rest-to-rest polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7 (s = t/T, distance 1):
 # speed 35/16 at s = 1/2, acceleration at s = (5 - sqrt 5)/10; the yaw cubics peak at 3/2.
 _PEAK_SPEED = 35.0 / 16.0

@@ -148,13 +148,6 @@ class PiecewisePolynomial:
             yaw_accel_radps2=float(values[3, 2]),
         )
 
-    def end_state(self) -> FlatState:
-        """The state at the end of the last piece, its derivatives included.
-
-        After this instant the firmware holds the position with zero derivatives.
-        """
-        return self.sample(self.duration_s)
-
     def sample_path(self, n: int) -> np.ndarray:
         """[x, y, z, yaw] at ``n`` times spread evenly over [0, duration_s]; shape (n, 4)."""
         if n < 1:

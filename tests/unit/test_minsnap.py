@@ -18,10 +18,25 @@ from planning.minsnap import (
     plan_within_limits,
     segment_duration_s,
     segment_durations_s,
-    snap_cost,
     solve_segments_linear,
 )
 from planning.polynomial import Piece, PiecewisePolynomial, derivative_basis
+
+
+def snap_cost(coeffs: np.ndarray, durations_s: np.ndarray | float) -> np.ndarray:
+    """Integral over [0, T] of the squared snap, summed over x, y, z (m^2/s^7).
+
+    Args:
+        coeffs: shape (..., 4, 8), firmware layout.
+        durations_s: durations T in s, broadcasting against ``coeffs.shape[:-2]``.
+
+    Returns:
+        The costs, shape ``coeffs.shape[:-2]``.
+    """
+    snap = np.asarray(coeffs, float)[..., :3, 4:] * np.array([24.0, 120.0, 360.0, 840.0])
+    powers = np.arange(4)[:, None] + np.arange(4)[None, :] + 1
+    gram = np.asarray(durations_s, float)[..., None, None] ** powers / powers
+    return np.einsum("...am,...mn,...an->...", snap, gram, snap)
 
 
 def _random_starts(rng: np.random.Generator, n: int) -> StartStates:

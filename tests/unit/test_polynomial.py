@@ -101,7 +101,7 @@ def test_sample_and_end_state_match_evaluate() -> None:
     assert (state.yaw_rad, state.yaw_rate_radps, state.yaw_accel_radps2) == pytest.approx(
         tuple(values[:3, 3])
     )
-    end = trajectory.end_state()
+    end = trajectory.sample(trajectory.duration_s)
     last = trajectory.pieces[-1]
     np.testing.assert_allclose(end.velocity_mps, _reference(last.coeffs, last.duration_s, 1)[:3])
 
