@@ -107,10 +107,20 @@ def test_landing_after_arrival_sets_the_vehicle_down() -> None:
         )
         result = loop.fly_to((1.5, 0.5, 1.0))
         assert result.outcome == "reached"
+        kinds = [event.kind for event in result.events]
+        assert kinds[kinds.index("reached") :] == [
+            "reached",
+            "land",
+            "landing",
+            "touchdown",
+            "motors-off",
+        ]
+        touchdown = next(event for event in result.events if event.kind == "touchdown")
         state = world.vehicle.state()
         telemetry = world.vehicle.telemetry()
     assert state.position_m[2] < 0.05 and np.linalg.norm(state.position_m[:2] - (1.5, 0.5)) < 0.3
     assert not telemetry.flying and not telemetry.locked
+    assert touchdown.t_s > next(e.t_s for e in result.events if e.kind == "landing") + 1.0
 
 
 class Events:
