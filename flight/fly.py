@@ -388,16 +388,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: --goal must be three finite numbers", file=sys.stderr)
         return 2
     try:
-        profile = load_flight_profile(args.config).with_uri(args.uri)
-        training = load_sim_profile(REPO_ROOT / profile.training_profile)
-        model = profile.model_path(args.model)
-        if model is not None and not model.is_file():
-            raise ConfigError(f"--model {model}: no such file")
-        if not profile.geofence.contains(list(goal)):
-            raise ConfigError(
-                f"--goal {list(goal)} is outside the geofence, {profile.geofence.describe()} "
-                f"({args.config})"
-            )
+        profile, training, model = _checked_inputs(args, goal)
     except (ConfigError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -424,23 +415,7 @@ def main(argv: list[str] | None = None) -> int:
         if not passed or args.dry_run:
             return 0 if passed else 1
         result = flight.fly(goal, training)
-        record = {
-            "success": result.outcome == "reached",
-            "outcome": result.outcome,
-            "collided": False,
-            "final_distance_m": round(result.final_distance_m, 4),
-            "time_s": round(result.time_s, 3),
-            "path_length_m": round(result.path_length_m, 4),
-            "min_clearance_m": None,
-            "replans": result.replans,
-            "policy": args.policy,
-            "scene": None,
-            "wall_time_s": round(time.monotonic() - started_wall_s, 3),
-            "seed": None,
-            **link_figures(flight, flight.navigation_started_s),
-            "inside_fence": result.inside_fence,
-            "events": flight.events.to_list(),
-        }
+        record = _outcome_record(flight, result, args.policy, started_wall_s)
         if flight.recorder is not None:
             flight.recorder.outcome(flight.clock.now_s(), record)
     print(
@@ -452,6 +427,51 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         write_json(args.json, record)
     return 0 if record["success"] else 1
+
+
+def _checked_inputs(
+    args: argparse.Namespace, goal: tuple[float, float, float]
+) -> tuple[FlightProfile, SimProfile, Path | None]:
+    """The flight profile, the profile the network was trained with, and the model file.
+
+    Raises:
+        ConfigError: a profile is invalid, the model file is missing, or the goal lies
+            outside the geofence.
+    """
+    profile = load_flight_profile(args.config).with_uri(args.uri)
+    training = load_sim_profile(REPO_ROOT / profile.training_profile)
+    model = profile.model_path(args.model)
+    if model is not None and not model.is_file():
+        raise ConfigError(f"--model {model}: no such file")
+    if not profile.geofence.contains(list(goal)):
+        raise ConfigError(
+            f"--goal {list(goal)} is outside the geofence, {profile.geofence.describe()} "
+            f"({args.config})"
+        )
+    return profile, training, model
+
+
+def _outcome_record(
+    flight: HardwareFlight, result: FlightResult, policy: str, started_wall_s: float
+) -> dict[str, object]:
+    """The flight's outcome, with the keys of a simulated one (``sim.fly --json``)."""
+    return {
+        "success": result.outcome == "reached",
+        "outcome": result.outcome,
+        "collided": False,
+        "final_distance_m": round(result.final_distance_m, 4),
+        "time_s": round(result.time_s, 3),
+        "path_length_m": round(result.path_length_m, 4),
+        "min_clearance_m": None,
+        "replans": result.replans,
+        "policy": policy,
+        "scene": None,
+        "wall_time_s": round(time.monotonic() - started_wall_s, 3),
+        "seed": None,
+        **link_figures(flight, flight.navigation_started_s),
+        "inside_fence": result.inside_fence,
+        "events": flight.events.to_list(),
+    }
 
 
 if __name__ == "__main__":
