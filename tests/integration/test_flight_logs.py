@@ -19,25 +19,26 @@ from mcap.reader import make_reader
 from flightlog.reader import is_finished, read_log, recover
 from flightlog.recorder import TOPICS
 from flightlog.summary import summarise
+from sim import fly
 from tools import evaluate, replay
 
 ROOT = Path(__file__).resolve().parents[2]
 FLIGHT = ["--scene", "novel_0", "--seed", "0"]  # the quickstart's flight, a dozen decisions
 
 
-def sim_fly(*args: str) -> int:
-    from sim import fly
-
-    return fly.main([*FLIGHT, *args])
-
-
 @pytest.fixture(scope="module")
 def flown(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    """The first of the quickstart's episodes (``novel_0``, seeds 0 to 4) that the shipped
+    network flies to the goal in five decisions or more: the tests need a learned flight
+    that arrived, whichever model is shipped, not one episode flown one way."""
     folder = tmp_path_factory.mktemp("flight")
-    assert sim_fly("--log", str(folder / "f.mcap"), "--json", str(folder / "f.json")) == 0
-    record = json.loads((folder / "f.json").read_text())
-    assert record["outcome"] == "reached" and record["replans"] >= 5
-    return folder / "f.mcap", record
+    for seed in range(5):
+        log, out = folder / f"f{seed}.mcap", folder / f"f{seed}.json"
+        fly.main(["--scene", "novel_0", "--seed", str(seed), "--log", str(log), "--json", str(out)])
+        record = json.loads(out.read_text())
+        if record["outcome"] == "reached" and record["replans"] >= 5:
+            return log, record
+    pytest.fail("the shipped network reached none of novel_0's episodes of seeds 0 to 4")
 
 
 def test_every_message_validates_against_its_channel_schema(flown: tuple[Path, dict]) -> None:

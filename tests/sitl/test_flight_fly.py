@@ -19,8 +19,11 @@ from pathlib import Path
 import numpy as np
 from sitl_clients import distance
 
+from flight.sim_profile import load_sim_profile
 from flightlog.reader import read_log
 from flightlog.summary import events, summarise
+from sim.expert_maps import profile_maps
+from sim.scene_files import load_scene
 from sim.sitl.bus import ControlClient
 from sim.sitl.launch import ROOT
 
@@ -63,9 +66,19 @@ def track(
         time.sleep(0.05)
 
 
+def open_line_m(scene: str, start: list[float], goal: list[float]) -> float:
+    """The least clearance to the scene's obstacles along the straight line start-goal."""
+    maps, _ = profile_maps(load_sim_profile(), load_scene(scene))
+    points = np.linspace(start, goal, 200)
+    return float(maps.obstacle_distance.sample(points).min())
+
+
 def test_flies_the_shipped_model_to_the_goal_and_lands_below_it(
     control: ControlClient, tmp_path: Path
 ) -> None:
+    # The episode is one any working model must fly: the goal in plain sight, the way to it
+    # clear by half a metre (checked here, so a changed lab scene cannot make it a lottery).
+    assert open_line_m("lab", [0.0, 0.0, 1.02], GOAL) >= 0.5
     lines: list[str] = []
     flight = start_flight(tmp_path, "--log", str(tmp_path / "flight.mcap"))
     watch_until(flight, "navigate:", lines)
