@@ -42,6 +42,7 @@ from flight.camera_config import CameraConfig
 from flight.cli import ArgumentParser, write_json
 from flight.config import ConfigError
 from flight.crazyflie import CrazyflieError, CrazyflieVehicle, keep_cflib_logs
+from flight.direct_policy import DirectPolicy
 from flight.events import EventLog
 from flight.hardware_profile import FlightProfile, load_flight_profile
 from flight.health import HardwareProbes
@@ -50,7 +51,6 @@ from flight.loop import FlightResult, NavigationLoop, Outcome
 from flight.mocap import MocapError, MocapPoseSource
 from flight.pacing import WallClock
 from flight.perception_worker import PerceptionError, RemotePolicy, WorkerProcess
-from flight.policies import DirectPolicy
 from flight.preflight import CheckResult, PreflightInputs, format_table, run_checks
 from flight.sim_profile import SimProfile, load_sim_profile
 from flight.types import VehicleState

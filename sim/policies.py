@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from flight.direct_policy import DirectPolicy
 from flight.interfaces import Policy
-from flight.policies import DirectPolicy
 from flight.sim_profile import SimProfile
 from planning.expert import ExpertPolicy
 from sim.expert_maps import profile_maps

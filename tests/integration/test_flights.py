@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from flight.direct_policy import DirectPolicy
 from flight.geofence import Geofence, GeofenceError
 from flight.loop import NavigationLoop
-from flight.policies import DirectPolicy
 from flight.sim_profile import load_sim_profile
 from flight.types import Observation, Waypoint
 from planning.polynomial import PiecewisePolynomial

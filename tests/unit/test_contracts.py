@@ -11,9 +11,9 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from flight.direct_policy import DirectPolicy
 from flight.interfaces import Camera, Clock, Policy, PoseSource, Telemetry, Vehicle
 from flight.pacing import WallClock
-from flight.policies import DirectPolicy
 from flight.sim_profile import load_sim_profile
 from flight.types import FlatState, Frame, FullStateSetpoint, Observation, Pose, VehicleState
 from sim.backends import LockstepClock

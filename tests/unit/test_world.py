@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
+from flight.direct_policy import DirectPolicy
 from flight.loop import NavigationLoop
-from flight.policies import DirectPolicy
 from flight.sim_profile import load_sim_profile
 from sim.scene_files import load_scene
 from sim.world import CLEARANCE_HORIZON_M, SimWorld, WorldPool
