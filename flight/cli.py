@@ -17,12 +17,10 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        default = action.default
-        if not action.option_strings or default is None or default is False:
+        unsaid = action.default is None or action.default is False or "default" in text
+        if not action.option_strings or unsaid or action.default is argparse.SUPPRESS:
             return text
-        if default is argparse.SUPPRESS:
-            return text
-        return text if "default" in text else f"{text} (default: %(default)s)"
+        return f"{text} (default: %(default)s)"
 
 
 class ArgumentParser(argparse.ArgumentParser):

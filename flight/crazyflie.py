@@ -22,7 +22,6 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import cflib.crtp
@@ -403,9 +402,10 @@ def _check_dongle(uri: str) -> None:
         raise CrazyflieError(f"no Crazyradio dongle found for {uri}: is it plugged in?")
 
 
-def keep_cflib_logs(debug: bool) -> Path:
+def keep_cflib_logs(debug: bool) -> None:
     """Send cflib's own log lines (a warning with a traceback on every failed connection)
-    to a file instead of the terminal, or with ``debug`` to the terminal too; the file."""
+    to the cache's ``cflib.log`` instead of the terminal, or with ``debug`` to the terminal
+    too."""
     path = cache_root() / "cflib.log"
     path.parent.mkdir(parents=True, exist_ok=True)
     logger = logging.getLogger("cflib")
@@ -415,12 +415,12 @@ def keep_cflib_logs(debug: bool) -> Path:
         handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
         logger.addHandler(handler)
     logger.setLevel(logging.DEBUG if debug else logging.INFO)
-    return path
 
 
 def _first_line(error: BaseException) -> str:
     """An exception's message up to its first line break (cflib's carry tracebacks)."""
-    return str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+    message = str(error).strip()
+    return message.splitlines()[0] if message else type(error).__name__
 
 
 def _cache_dir() -> str:

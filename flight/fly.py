@@ -223,11 +223,12 @@ class HardwareFlight:
 
     def _progress(self, goal: tuple[float, float, float]) -> Callable[[float, VehicleState], None]:
         """A loop check that prints the distance to the goal every second."""
-        next_s = [-math.inf]
+        next_s = -math.inf
 
         def report(now_s: float, state: VehicleState) -> None:
-            if now_s >= next_s[0]:
-                next_s[0] = now_s + PROGRESS_PERIOD_S
+            nonlocal next_s
+            if now_s >= next_s:
+                next_s = now_s + PROGRESS_PERIOD_S
                 distance_m = float(np.linalg.norm(state.position_m - np.asarray(goal)))
                 print(f"{now_s - self.events.origin_s:7.2f} s  {distance_m:.2f} m to the goal")
 

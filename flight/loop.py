@@ -599,8 +599,7 @@ class NavigationLoop:
         end_s = self._clock.now_s() + duration_s + LANDING_SETTLE_S
         down = False
         while (now_s := pacer.next_tick()) < end_s:
-            self._track_tick(now_s, [] if track is None else track, None)
-            state = self._vehicle.state()
+            state = self._track_tick(now_s, [] if track is None else track, None)
             resting = abs(float(state.velocity_mps[2])) < TOUCHDOWN_SPEED_MPS
             if not down and state.position_m[2] < TOUCHDOWN_HEIGHT_M and resting:
                 down = True
@@ -610,11 +609,13 @@ class NavigationLoop:
 
     def _track_tick(
         self, now_s: float, track: list[list[float]], setpoint: FullStateSetpoint | None
-    ) -> None:
+    ) -> VehicleState:
+        """Record the state now in ``track`` and show it to the observer; the state."""
         state = self._vehicle.state()
         track.append([now_s, *state.position_m])
         if self._observer is not None:
             self._observer.tick(now_s, state, setpoint)
+        return state
 
 
 def _hold(state: VehicleState) -> PiecewisePolynomial:

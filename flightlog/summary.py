@@ -73,7 +73,9 @@ def summarise(log: FlightLog) -> dict[str, Any]:
     final_distance = record.get("final_distance_m")
     if final_distance is None and goal is not None and len(path):
         final_distance = float(np.linalg.norm(path[-1] - goal))
-    moments = {event["kind"]: event["t_s"] for event in reversed(events(log))}
+    flight_events = events(log)
+    moments = {event["kind"]: event["t_s"] for event in reversed(flight_events)}
+    navigation_s = start_s - _origin_s(log)  # on the events' clock
     setpoints = np.array([row.t_s for row in log.messages("/setpoint")])
     setpoints = setpoints[(setpoints >= start_s - 1e-9) & (setpoints <= end_s + 1e-9)]
     gaps_ms = np.diff(setpoints) * 1e3
@@ -86,15 +88,15 @@ def summarise(log: FlightLog) -> dict[str, Any]:
         "final_distance_m": None if final_distance is None else round(final_distance, 4),
         "min_clearance_m": record.get("min_clearance_m"),
         "max_speed_mps": round(peak_speed_mps(times[flown], path), 4),
-        "touchdown_s": _after(moments.get("touchdown"), start_s - _origin_s(log)),
-        "motors_off_s": _after(moments.get("motors-off"), start_s - _origin_s(log)),
+        "touchdown_s": _after(moments.get("touchdown"), navigation_s),
+        "motors_off_s": _after(moments.get("motors-off"), navigation_s),
         "battery_used_v": round(battery[0] - battery[-1], 4) if battery else None,
         "setpoint_rate_hz": round((len(setpoints) - 1) / (setpoints[-1] - setpoints[0]), 3)
         if len(setpoints) > 1 and setpoints[-1] > setpoints[0]
         else 0.0,
         "setpoint_gap_max_ms": round(float(gaps_ms.max()), 3) if len(gaps_ms) else None,
         "decisions": len(log.messages("/policy")),
-        "events": events(log),
+        "events": flight_events,
     }
 
 
