@@ -27,6 +27,7 @@ feasible the clearest candidate wins.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
 
@@ -37,7 +38,7 @@ from flight.types import FlatState, Observation, Waypoint
 from planning.astar import NoPathError, astar
 from planning.expert_config import ExpertConfig
 from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField, optimal_heading_rad
-from planning.minsnap import EndCondition, MotionLimits, plan_within_limits
+from planning.minsnap import EndCondition, MotionLimits, StartStates, plan_within_limits
 from planning.occupancy import OccupancyGrid
 from planning.polynomial import derivative_basis
 from planning.slope_paths import SlopeLimitedPaths, slope_limited_paths
@@ -80,6 +81,27 @@ class CandidateScores:
     total: np.ndarray
 
 
+@dataclass(frozen=True)
+class _Candidates:
+    """A decision's candidate targets ``[x, y, z, yaw]`` (N, 4), waiting to be scored."""
+
+    position_m: np.ndarray
+    yaw_rad: float
+    start: FlatState
+    targets: np.ndarray
+    field: ScalarField
+
+
+_START_FIELDS = (
+    "position_m",
+    "velocity_mps",
+    "acceleration_mps2",
+    "jerk_mps3",
+    "yaw_rad",
+    "yaw_rate_radps",
+)
+
+
 class ExpertPolicy:
     """The privileged expert of the paper, as a :class:`flight.interfaces.Policy`."""
 
@@ -115,6 +137,41 @@ class ExpertPolicy:
 
     def propose(self, observation: Observation) -> Waypoint:
         """The lowest-cost waypoint, heading frame."""
+        return self.propose_many([observation])[0]
+
+    def propose_many(self, observations: Sequence[Observation]) -> list[Waypoint]:
+        """:meth:`propose` for each of several observations of one goal, in order (the
+        same random draws), their candidates planned and scored as one batch.
+
+        Raises:
+            ValueError: the observations do not share one goal.
+        """
+        goals = np.array([observation.goal_world_m for observation in observations])
+        if not (goals == goals[0]).all():
+            raise ValueError("propose_many takes observations of one goal")
+        decisions = [self._candidates_of(observation) for observation in observations]
+        pending = [decision for decision in decisions if isinstance(decision, _Candidates)]
+        scores = self._score_batch(
+            [decision.start for decision in pending],
+            [decision.targets for decision in pending],
+            pending[0].field if pending else None,
+        )
+        scored = dict(zip(map(id, pending), scores, strict=True))
+        waypoints = []
+        for decision in decisions:
+            if isinstance(decision, Waypoint):
+                self.last_scores = None
+                waypoints.append(decision)
+                continue
+            self.last_scores = scored[id(decision)]
+            chosen = self.last_scores.targets[self._choose(self.last_scores)]
+            offset = world_to_heading(chosen[:3] - decision.position_m, decision.yaw_rad)
+            waypoints.append(Waypoint(offset, float(wrap_angle(chosen[3] - decision.yaw_rad))))
+        return waypoints
+
+    def _candidates_of(self, observation: Observation) -> _Candidates | Waypoint:
+        """The visible candidate targets of a decision; or, where none is visible, the
+        turn toward the path ("look before you leap")."""
         state = observation.state
         position = state.position_m
         yaw_rad = quat_to_yaw(state.quat_xyzw)
@@ -124,26 +181,17 @@ class ExpertPolicy:
         candidates = self._candidates(anchors)
         offsets = world_to_heading(candidates - position, yaw_rad)
         visible = in_view(offsets, self._cone) & ~self._maps.planning_grid.is_occupied(candidates)
+        toward = anchors[0] - position
         if not visible.any():
-            # Nothing ahead is visible: turn toward the path first ("look before you leap").
-            toward = anchors[0] - position
             bearing = float(wrap_angle(np.arctan2(toward[1], toward[0]) - yaw_rad))
-            self.last_scores = None
             return Waypoint(np.zeros(3), bearing)
-        start = observation.plan_start
         targets = candidates[visible]
         headings = self._target_headings(field, position, targets)
         # Staying put (braking to the current position, turning toward the path) is
         # always a candidate: the choice when nothing ahead is feasible.
-        toward = anchors[0] - position
         stay = np.append(position, np.arctan2(toward[1], toward[0]))
         targets = np.vstack([np.column_stack([targets, headings]), stay])
-        scores = self.score(start, targets, field)
-        self.last_scores = scores
-        best = self._choose(scores)
-        chosen = scores.targets[best]
-        offset = world_to_heading(chosen[:3] - position, yaw_rad)
-        return Waypoint(offset, float(wrap_angle(chosen[3] - yaw_rad)))
+        return _Candidates(position, yaw_rad, observation.plan_start, targets, field)
 
     def _choose(self, scores: CandidateScores) -> int:
         """Index of the winning candidate (see the module docstring)."""
@@ -164,8 +212,27 @@ class ExpertPolicy:
 
     def score(self, start: FlatState, targets: np.ndarray, field: ScalarField) -> CandidateScores:
         """Plan and score candidate targets ``[x, y, z, yaw]`` (N, 4), world frame."""
+        return self._score_batch([start], [targets], field)[0]
+
+    def _score_batch(
+        self, starts: list[FlatState], targets: list[np.ndarray], field: ScalarField | None
+    ) -> list[CandidateScores]:
+        """:meth:`score` of each start's targets, planned and sampled as one batch."""
+        if not starts:
+            return []
+        assert field is not None
         config = self._config
-        durations, coeffs = plan_within_limits(start, targets, self._limits, self._end)
+        sizes = [len(rows) for rows in targets]
+        rows = np.vstack(targets)
+        start: FlatState | StartStates = starts[0]
+        if len(starts) > 1:
+            start = StartStates(
+                *(
+                    np.repeat([getattr(s, name) for s in starts], sizes, axis=0)
+                    for name in _START_FIELDS
+                )
+            )
+        durations, coeffs = plan_within_limits(start, rows, self._limits, self._end)
         basis = derivative_basis(durations[:, None] * self._unit_times[None, :], 0)  # (N, K, 8)
         samples = np.einsum("nkc,nac->nka", basis, coeffs)  # (N, K, 4)
         points = samples[..., :3].reshape(-1, 3)
@@ -174,7 +241,7 @@ class ExpertPolicy:
             self._maps.obstacle_distance.sample(points).reshape(shape) - self._maps.vehicle_radius_m
         )
         obstacle_cost = np.maximum(config.cutoff_m - clearance, 0.0).max(axis=1)
-        distance_start = field.sample(start.position_m[None])[0]
+        distance_start = np.repeat(field.sample(np.array([s.position_m for s in starts])), sizes)
         distance_end = field.sample(samples[:, -1, :3])
         progress_cost = distance_end**2 - distance_start**2
         optimal = optimal_heading_rad(field, points).reshape(shape)
@@ -184,15 +251,24 @@ class ExpertPolicy:
             + config.progress_weight * progress_cost
             + config.heading_weight * heading_cost
         )
-        return CandidateScores(
-            targets=targets,
-            obstacle_cost=obstacle_cost,
-            progress_cost=progress_cost,
-            heading_cost=heading_cost,
-            min_clearance_m=clearance.min(axis=1),
-            feasible=clearance.min(axis=1) >= config.min_clearance_m,
-            total=total,
+        min_clearance_m = clearance.min(axis=1)
+        bounds = np.cumsum(sizes)[:-1]
+        columns = zip(
+            *(
+                np.split(column, bounds)
+                for column in (
+                    rows,
+                    obstacle_cost,
+                    progress_cost,
+                    heading_cost,
+                    min_clearance_m,
+                    min_clearance_m >= config.min_clearance_m,
+                    total,
+                )
+            ),
+            strict=True,
         )
+        return [CandidateScores(*column) for column in columns]
 
     def _route(
         self, position: np.ndarray, goal: np.ndarray

@@ -174,20 +174,25 @@ class ScalarField:
         return gradient
 
     def _interpolate(self, volume: FloatArray, points: FloatArray) -> FloatArray:
-        """Trilinear interpolation of a (nx, ny, nz, ...) volume at (N, 3) world points."""
+        """Trilinear interpolation of a (nx, ny, nz, ...) volume at (N, 3) world points:
+        the eight corners' values gathered from the flattened volume, summed corner by
+        corner with weights multiplied x, y, z."""
         sizes = np.array(self.shape)
         continuous = np.clip((points - self.origin_m) / self.resolution_m, 0.0, sizes - 1)
         lower = np.minimum(np.floor(continuous).astype(np.int64), np.maximum(sizes - 2, 0))
-        upper = np.minimum(lower + 1, sizes - 1)
         fraction = continuous - lower
+        strides = np.array([sizes[1] * sizes[2], sizes[2], 1])
+        steps = np.where(sizes > 1, strides, 0)  # the upper corner's offset along each axis
+        base = lower @ strides
+        flat = volume.reshape(-1, *volume.shape[3:])
+        weights = [(1.0 - fraction[:, axis], fraction[:, axis]) for axis in range(3)]
         result = np.zeros((len(points), *volume.shape[3:]))
         for corner in range(8):
-            bits = [(corner >> axis) & 1 for axis in range(3)]
-            index = [np.where(bit, upper[:, axis], lower[:, axis]) for axis, bit in enumerate(bits)]
-            weight = np.ones(len(points))
-            for axis, bit in enumerate(bits):
-                weight = weight * (fraction[:, axis] if bit else 1.0 - fraction[:, axis])
-            corner_values = volume[index[0], index[1], index[2]]
+            bx, by, bz = (corner & 1, (corner >> 1) & 1, (corner >> 2) & 1)
+            weight = weights[0][bx] * weights[1][by] * weights[2][bz]
+            corner_values = np.take(
+                flat, base + (bx * steps[0] + by * steps[1] + bz * steps[2]), axis=0
+            )
             result += weight.reshape(-1, *([1] * (volume.ndim - 3))) * corner_values
         return result
 

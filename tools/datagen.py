@@ -134,15 +134,20 @@ class RecordingMixture:
         self.samples: dict[str, list[Any]] = {name: [] for name in RECORDED_DTYPES}
 
     def propose(self, observation: Observation) -> Waypoint:
-        """The expert's or the network's waypoint; the expert's is recorded either way."""
+        """The expert's or the network's waypoint; the expert's is recorded either way,
+        with the extra views' (all labelled in one batch, :meth:`ExpertPolicy.propose_many`)."""
         assert observation.image is not None
-        label = self._expert.propose(observation)
-        chosen, by = label, FLOWN_BY_EXPERT
-        if self._network is not None and self._rng.random() >= self._alpha:
+        flown_by_network = self._network is not None and self._rng.random() >= self._alpha
+        drawn = [self._extra_view(observation) for _ in range(self._views)]
+        views = [view for view in drawn if view is not None]
+        labels = self._expert.propose_many([observation, *(moved for moved, _ in views)])
+        chosen, by = labels[0], FLOWN_BY_EXPERT
+        if flown_by_network:
+            assert self._network is not None
             chosen, by = self._network.propose(observation), FLOWN_BY_NETWORK
-        self._record(observation, observation.image.rgb, label, by)
-        for _ in range(self._views):
-            self._extra_view(observation)
+        self._record(observation, observation.image.rgb, labels[0], by)
+        for (moved, rgb), label in zip(views, labels[1:], strict=True):
+            self._record(moved, rgb, label, EXTRA_VIEW)
         self._step += 1
         return chosen
 
@@ -160,8 +165,9 @@ class RecordingMixture:
         self.samples["quat_xyzw"].append(observation.state.quat_xyzw)
         self.samples["plan_start"].append(plan_start_row(observation.plan_start))
 
-    def _extra_view(self, observation: Observation) -> None:
-        """Render and label the view from a pose near the flown one (if it is clear)."""
+    def _extra_view(self, observation: Observation) -> tuple[Observation, np.ndarray] | None:
+        """The observation and the rendered view from a pose near the flown one (None
+        where it is not clear of obstacles)."""
         state = observation.state
         offset = self._rng.normal(0.0, VIEW_NOISE_M)
         turn = float(self._rng.uniform(-VIEW_NOISE_YAW_RAD, VIEW_NOISE_YAW_RAD))
@@ -169,7 +175,7 @@ class RecordingMixture:
         maps = self._expert.maps
         clearance = maps.obstacle_distance.sample(position[None])[0] - maps.vehicle_radius_m
         if clearance < VIEW_CLEARANCE_M:
-            return
+            return None
         yaw = quat_to_yaw(state.quat_xyzw) + turn
         quat = yaw_to_quat(yaw)
         start = observation.plan_start
@@ -186,7 +192,7 @@ class RecordingMixture:
             ),
         )
         rgb, _ = self._camera.render(Pose(observation.stamp_s, position, quat))
-        self._record(moved, rgb, self._expert.propose(moved), EXTRA_VIEW)
+        return moved, rgb
 
 
 @dataclass(frozen=True)

@@ -202,3 +202,22 @@ def test_both_path_methods_lead_round_the_wall(maps: ExpertMaps, method: str) ->
     waypoint = policy.propose(observe(START, 0.0, GOAL))
     target = START + heading_to_world(waypoint.position_m, 0.0)
     assert target[1] > START[1] + 0.3  # toward the wall's open end, not straight at the wall
+
+
+def test_proposing_several_views_at_once_gives_each_one_s_waypoint(maps: ExpertMaps) -> None:
+    poses = [(START, np.pi / 4), (START, np.pi), (np.array([1.2, 2.4, 1.0]), 0.0)]
+    observations = [observe(position, yaw, GOAL) for position, yaw in poses]
+    one_by_one = expert(maps)
+    alone = [one_by_one.propose(observation) for observation in observations]
+    batched = expert(maps).propose_many(observations)
+    assert len(batched) == 3
+    for single, together in zip(alone, batched, strict=True):
+        np.testing.assert_allclose(together.position_m, single.position_m, atol=1e-12)
+        assert together.yaw_rad == pytest.approx(single.yaw_rad, abs=1e-12)
+    assert np.linalg.norm(batched[1].position_m) == 0.0  # the view facing away turns in place
+
+
+def test_proposing_at_once_refuses_views_of_different_goals(maps: ExpertMaps) -> None:
+    observations = [observe(START, 0.0, GOAL), observe(START, 0.0, GOAL + 0.5)]
+    with pytest.raises(ValueError, match="one goal"):
+        expert(maps).propose_many(observations)
