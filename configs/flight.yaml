@@ -28,7 +28,7 @@ vehicle:
   firmware_params:                 # written at every connect: the vehicle's mass with its decks
     ctrlMel.mass: 0.0374           # (kg) for the Mellinger, and the PID's hover thrust in the
     posCtlPid.thrustBase: 50000    # motors' 16-bit scale (mass * 9.81 / 4 / (0.12 N / 65535))
-  trajectory: stream
+  trajectory: upload               # plans to the high-level commander: a lost link lands it (docs/link-loss.md)
   takeoff_height_m: 1.0
   takeoff_duration_s: 2.5
 perception:

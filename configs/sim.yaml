@@ -33,6 +33,7 @@ navigation:
     max_range_m: 1.5
     camera_pitch_deg: 0.0
     turn_threshold_deg: 90.0
+trajectory: stream       # as the data and reports were made; upload: as flight.fly flies (sim.fly --trajectory)
 geofence_margin_m: 0.1   # a scene without its own geofence is fenced this far inside its walls
 failsafe:                # the in-flight monitor (flight/failsafe.py), as on hardware
   geofence: {action: land, lookahead_s: 0.5}

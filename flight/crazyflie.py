@@ -3,12 +3,16 @@
 :meth:`CrazyflieVehicle.connect` opens the link with a timeout and retries (cflib's own
 ``open_link`` waits forever), sets the Kalman estimator and the configured controller,
 and starts the telemetry log blocks: the state estimate and attitude at 100 Hz, battery,
-supervisor flags and the Kalman position variances at 10 Hz. From arming on, a thread
-pings the emergency-stop watchdog every 0.25 s, so that the vehicle stops within a
-second if this process dies or the link is lost (checks before take-off never start it,
-so they leave the vehicle as they found it). With ``vehicle.trajectory: upload``
-the loop hands each plan to :meth:`CrazyflieVehicle.fly_plan`, which uploads it to the
-high-level commander, instead of streaming it. Mocap poses are forwarded with
+supervisor flags and the Kalman position variances at 10 Hz. With
+``vehicle.trajectory: upload`` (the default) the loop hands each plan, with its landing
+tail (``flight.loop.with_landing_tail``), to :meth:`CrazyflieVehicle.fly_plan`, which
+uploads it to the high-level commander, instead of streaming it: if the link is lost or
+this process dies, the vehicle finishes its plan, holds, and lands by itself. With
+``trajectory: stream`` a thread pings the emergency-stop watchdog every 0.25 s from
+arming on, so that the vehicle stops within a second instead (a stream left alone levels
+out, drifts and stops its motors after 2 s; checks before take-off never start it, so
+they leave the vehicle as they found it); in upload mode the watchdog is not armed, since
+it would cut the motors during the tail (``docs/link-loss.md``). Mocap poses are forwarded with
 ``send_extpose`` by :meth:`forward_pose`, which the pose source calls from its own thread.
 
 Units on the wire: cflib's full-state setpoint multiplies the body rates by 1000 and
@@ -34,13 +38,15 @@ from cflib.drivers import crazyradio
 
 from flight.cache import cache_root
 from flight.hardware_profile import RadioConfig, VehicleSetup
-from flight.interfaces import Telemetry
+from flight.interfaces import LinkError, Telemetry
 from flight.types import FullStateSetpoint, Pose, VehicleState
 from planning.polynomial import PiecewisePolynomial
 
 CONTROLLERS = {"pid": 1, "mellinger": 2, "indi": 3, "brescianini": 4}
 ESTIMATOR_KALMAN = 2
 KEEPALIVE_PERIOD_S = 0.25
+UPLOAD_TIMEOUT_S = 0.5
+"""A plan's upload takes some 20 ms on a good link; past this the link is taken as lost."""
 STATE_PERIOD_MS = 10
 HEALTH_PERIOD_MS = 100
 SUPERVISOR_BITS = {"armed": 1, "flying": 4, "tumbled": 5, "locked": 6, "crashed": 7}
@@ -268,13 +274,15 @@ class CrazyflieVehicle:
     # Vehicle.
 
     def arm(self) -> None:
-        """Start the emergency-stop keep-alive, arm, and check the supervisor agrees.
+        """Arm (streaming: start the emergency-stop keep-alive first) and check the
+        supervisor agrees.
 
         Raises:
             CrazyflieError: still not armed after 1 s.
         """
         self._closing.clear()
-        if self._keepalive is None:  # from now on the vehicle stops if this process dies
+        streaming = self._setup.trajectory == "stream"
+        if streaming and self._keepalive is None:  # from now on it stops if this process dies
             self._keepalive = threading.Thread(target=self._keep_alive, daemon=True)
             self._keepalive.start()
         self.cf.supervisor.send_arming_request(True)
@@ -316,7 +324,9 @@ class CrazyflieVehicle:
         overwritten. Streaming, if any, ends first (the high-level commander takes over).
 
         Raises:
-            CrazyflieError: the plan does not fit half the memory, or the upload failed.
+            CrazyflieError: the plan does not fit half the memory.
+            LinkError: the upload failed or did not finish within ``UPLOAD_TIMEOUT_S`` (the
+                vehicle flies on the plan it had).
         """
         if len(plan.pieces) * POLY4D_BYTES > TRAJECTORY_HALF_BYTES:
             raise CrazyflieError(f"a plan of {len(plan.pieces)} pieces does not fit the memory")
@@ -329,8 +339,10 @@ class CrazyflieVehicle:
             Poly4D(piece.duration_s, *(Poly4D.Poly(list(row)) for row in piece.coeffs))
             for piece in plan.pieces
         ]
-        if not memory.write_data_sync(start_addr=offset):
-            raise CrazyflieError("the trajectory upload failed")
+        finished, failed = threading.Event(), threading.Event()
+        memory.write_data(lambda *_: finished.set(), lambda *_: failed.set(), start_addr=offset)
+        if not finished.wait(UPLOAD_TIMEOUT_S) or failed.is_set():
+            raise LinkError(f"the trajectory upload did not finish within {UPLOAD_TIMEOUT_S} s")
         commander = self.cf.high_level_commander
         trajectory_id = 1 + self._trajectory_slot
         commander.define_trajectory(trajectory_id, offset, len(plan.pieces))

@@ -130,8 +130,10 @@ class VehicleSetup:
         firmware_params: firmware parameters written after the controller at every
             connect, by ``group.name`` (such as ``ctrlMel.mass``); the link refuses a
             name the vehicle's parameter table does not have.
-        trajectory: ``stream`` (full-state setpoints at the loop's rate) or ``upload``
-            (each planned segment sent to the high-level commander as Poly4D pieces).
+        trajectory: ``upload`` (each plan, with its landing tail, sent to the high-level
+            commander as Poly4D pieces: a lost link ends in the vehicle landing by itself)
+            or ``stream`` (full-state setpoints at the loop's rate, the emergency-stop
+            watchdog armed: a lost link stops the motors within a second).
         takeoff_height_m: height of the take-off before navigation starts.
         takeoff_duration_s: its duration.
         estimator_converged_m2: the Kalman position variances must all stay below this
@@ -141,7 +143,7 @@ class VehicleSetup:
 
     controller: Literal["pid", "mellinger", "indi", "brescianini"] = "mellinger"
     firmware_params: dict[str, float] = field(default_factory=dict)
-    trajectory: Literal["stream", "upload"] = "stream"
+    trajectory: Literal["stream", "upload"] = "upload"
     takeoff_height_m: float = 1.0
     takeoff_duration_s: float = 2.5
     estimator_converged_m2: float = 1e-3

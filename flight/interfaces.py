@@ -13,6 +13,11 @@ from typing import Protocol, runtime_checkable
 from flight.types import Frame, FullStateSetpoint, Observation, Pose, VehicleState, Waypoint
 
 
+class LinkError(RuntimeError):
+    """A command did not reach the vehicle in time (its link is down or too poor); the
+    vehicle goes on with what it had."""
+
+
 @runtime_checkable
 class Clock(Protocol):
     """Flight time. On hardware the wall clock; in the in-process sim, sleeping steps physics."""

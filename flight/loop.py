@@ -20,7 +20,7 @@ from flight.events import EventLog, FlightEvent
 from flight.failsafe import FailsafeConfig, FlightMonitor, HealthProbes, Verdict
 from flight.frames import heading_to_world, quat_to_yaw, world_to_heading
 from flight.geofence import PATH_SAMPLES, Geofence, GeofenceError
-from flight.interfaces import Camera, Clock, Policy, Vehicle
+from flight.interfaces import Camera, Clock, LinkError, Policy, Vehicle
 from flight.pacing import Pacer, TimingReport
 from flight.types import FlatState, FullStateSetpoint, Observation, VehicleState, Waypoint
 from planning.flatness import setpoint_from_flat
@@ -42,6 +42,12 @@ TIMING_WINDOW_S = 1.0  # the observer gets the loop's timing this often (flight 
 LANDING_SETTLE_S = 0.5  # wait after a landing's planned end before stopping the motors
 FAILSAFE_DEFAULTS = FailsafeConfig()
 MIN_LANDING_S = 1.0
+LOST_LINK_HOLD_S = 3.0
+"""With a plan sink every plan ends in a landing tail: a hold this long at its last point,
+then a descent to the floor at the landing speed. The firmware never lands by itself, so
+the tail is what the vehicle flies when no newer plan reaches it (a lost link, a dead
+laptop); with the link up every tail is replaced before it starts (a decision comes each
+replan period, a hold is handed over again, and a failsafe lands sooner)."""
 TOUCHDOWN_HEIGHT_M = 0.1
 TOUCHDOWN_SPEED_MPS = 0.05
 """A landing is down once the body is this low (its centre above the floor at z = 0) and no
@@ -334,13 +340,26 @@ class NavigationLoop:
         """The episode's outcome so far (a failsafe landing is one) and the monitor's verdict."""
         outcome = self._episode_outcome(now_s, flight.start_s, state, flight.goal)
         verdict = flight.monitor.check(now_s, state)
-        if outcome is None and verdict.action == "land":
+        if outcome is None and self._landed_alone(flight, now_s):
+            outcome = "landed"
+            detail = "the link is lost and the last plan's landing tail has ended"
+            flight.events.event(now_s, "landed-alone", detail, "warning")
+        elif outcome is None and verdict.action == "land":
             outcome = "landed"
             flight.events.event(now_s, "failsafe", f"land: {verdict.reason}", "warning")
         elif outcome == "timeout" and flight.phase is Phase.HOLDING:
             outcome = "holding"
         flight.outcome = outcome
         return verdict
+
+    def _landed_alone(self, flight: _Flight, now_s: float) -> bool:
+        """Whether the vehicle has landed by itself: it flies plans (with landing tails),
+        the link is lost, and the last plan it got has ended (with the link up a plan
+        never ends: decisions and holds replace it)."""
+        if self._plan_sink is None or self._probes is None:
+            return False
+        lost = self._probes.link_age_s(now_s) > self._failsafe.link_lost.after_s
+        return lost and now_s >= flight.plan_start_s + flight.plan.duration_s
 
     def _transition(
         self, flight: _Flight, now_s: float, verdict: Verdict, current: FlatState
@@ -349,7 +368,7 @@ class NavigationLoop:
         monitor sees nothing wrong (a decision is asked for at once)."""
         if verdict.action == "hold" and flight.phase is Phase.NAVIGATING:
             flight.phase = Phase.HOLDING
-            flight.plan, flight.plan_start_s = self._hand_over(self._brake(current))
+            self._fly(flight, self._brake(current))
             flight.events.event(now_s, "failsafe", f"hold: {verdict.reason}", "warning")
         elif verdict.action is None and flight.phase is Phase.HOLDING:
             flight.phase, flight.next_replan_s = Phase.NAVIGATING, now_s
@@ -368,6 +387,10 @@ class NavigationLoop:
         may_ask = not (flight.phase is Phase.HOLDING and verdict.hold_policy)
         if flight.pending is None and now_s >= flight.next_replan_s and may_ask:
             flight.pending, flight.asked_s = self._ask(now_s, state, current, flight.goal), now_s
+        elif not may_ask and self._plan_sink is not None and now_s >= flight.next_replan_s:
+            # The hold again, so that its landing tail does not start while the link is up.
+            self._fly(flight, self._brake(current))
+            flight.next_replan_s = now_s + self._config.replan_period_s
         if flight.pending is not None and flight.pending.done():
             self._take(flight, flight.pending, now_s, current)
         elif flight.pending is not None and now_s - flight.asked_s > flight.decision_timeout_s:
@@ -390,11 +413,11 @@ class NavigationLoop:
         flight.pending = None
         flight.next_replan_s = (flight.asked_s if adopted else now_s) + self._config.replan_period_s
         if adopted is None:
-            flight.plan, flight.plan_start_s = self._hand_over(self._brake(current))
+            self._fly(flight, self._brake(current))
             return
         observation, decision = adopted
         flight.decisions.append(decision)
-        flight.plan, flight.plan_start_s = self._hand_over(decision.plan)
+        self._fly(flight, decision.plan)
         flight.phase = Phase.NAVIGATING
         if self._observer is not None:
             self._observer.decision(observation, decision)
@@ -415,7 +438,7 @@ class NavigationLoop:
         moving = flight.plan.sample(end_s - flight.plan_start_s)
         if outcome == "reached":
             self._after_arrival(flight.goal, quat_to_yaw(flight.state.quat_xyzw), track, moving)
-        elif outcome == "landed":
+        elif outcome == "landed" and not self._landed_alone(flight, end_s):
             self._stop_moving(moving, track)
             self.land(track)
         fence, flown = self._fence, np.asarray(track)
@@ -431,13 +454,26 @@ class NavigationLoop:
             inside_fence=None if fence is None else fence.contains_path(flown[:, 1:]),
         )
 
-    def _hand_over(self, plan: PiecewisePolynomial) -> tuple[PiecewisePolynomial, float]:
-        """Give a new plan to the plan sink, if the vehicle flies plans itself; the plan
-        and when it starts: once the sink returns, as the firmware times an uploaded plan
-        from its start packet, not from before the upload."""
+    def _hand_over(self, plan: PiecewisePolynomial) -> tuple[PiecewisePolynomial, float] | None:
+        """Give a new plan, with its landing tail (:data:`LOST_LINK_HOLD_S`), to the plan
+        sink, if the vehicle flies plans itself; the plan flown and when it starts: once
+        the sink returns, as the firmware times an uploaded plan from its start packet,
+        not from before the upload. None if it did not reach the vehicle (an event)."""
         if self._plan_sink is not None:
-            self._plan_sink(plan)
+            plan = with_landing_tail(plan, self._config.landing_speed_mps)
+            try:
+                self._plan_sink(plan)
+            except LinkError as error:
+                detail = f"{error}: the vehicle flies on the plan it has"
+                self._event(self._clock.now_s(), "plan-lost", detail, "error")
+                return None
         return plan, self._clock.now_s()
+
+    def _fly(self, flight: _Flight, plan: PiecewisePolynomial) -> None:
+        """Make ``plan`` the flight's (unless it did not reach the vehicle)."""
+        handed = self._hand_over(plan)
+        if handed is not None:
+            flight.plan, flight.plan_start_s = handed
 
     def _event(self, now_s: float, kind: str, detail: str, level: str = "info") -> None:
         self._active_events.event(now_s, kind, detail, level)
@@ -562,10 +598,15 @@ class NavigationLoop:
             self.land(track)
             return
         hold = FullStateSetpoint.hover(goal, yaw_rad)
+        if self._plan_sink is not None:  # the commander's plan to the goal, held at its end
+            target = np.append(goal, yaw_rad)
+            duration_s = segment_duration_s(moving, target, config.limits, EndCondition.REST)
+            self._hand_over(plan_segment(moving, target, duration_s, EndCondition.REST))
         pacer = Pacer(self._clock, config.setpoint_rate_hz)
         end_s = self._clock.now_s() + config.hover_after_s
         while (now_s := pacer.next_tick()) < end_s:
-            self._vehicle.send_setpoint(hold)
+            if self._plan_sink is None:
+                self._vehicle.send_setpoint(hold)
             self._track_tick(now_s, track, hold)
 
     def _brake(self, start: FlatState) -> PiecewisePolynomial:
@@ -580,9 +621,13 @@ class NavigationLoop:
     def _stop_moving(self, start: FlatState, track: list[list[float]]) -> None:
         """Brake to rest from ``start`` on the plan: every landing starts at rest (the
         high-level commander's landing from a moving start overshoots)."""
-        brake, begin_s = self._hand_over(self._brake(start))
+        brake = self._brake(start)
+        handed = self._hand_over(brake)
+        if handed is None:
+            return  # the vehicle did not get it: nothing to wait for
+        begin_s = handed[1]
         pacer = Pacer(self._clock, self._config.setpoint_rate_hz)
-        while (now_s := pacer.next_tick()) < begin_s + brake.duration_s:
+        while (now_s := pacer.next_tick()) < begin_s + brake.duration_s:  # not its tail
             setpoint = setpoint_from_flat(brake.sample(now_s - begin_s))
             if self._plan_sink is None:
                 self._vehicle.send_setpoint(setpoint)
@@ -623,3 +668,17 @@ def _hold(state: VehicleState) -> PiecewisePolynomial:
     rest = FlatState.at_rest(state.position_m, quat_to_yaw(state.quat_xyzw))
     target = np.append(rest.position_m, rest.yaw_rad)
     return plan_segment(rest, target, 1.0, EndCondition.REST)
+
+
+def with_landing_tail(plan: PiecewisePolynomial, landing_speed_mps: float) -> PiecewisePolynomial:
+    """``plan`` followed by a hold of :data:`LOST_LINK_HOLD_S` at its end (coming to rest
+    there) and a descent from there to the floor (z = 0) at ``landing_speed_mps``."""
+    end = plan.sample(plan.duration_s)
+    target = np.append(end.position_m, end.yaw_rad)
+    hold = plan_segment(end, target, LOST_LINK_HOLD_S, EndCondition.REST)
+    rest = FlatState.at_rest(end.position_m, end.yaw_rad)
+    height_m = max(float(end.position_m[2]), 0.0)
+    floor = np.array([end.position_m[0], end.position_m[1], 0.0, end.yaw_rad])
+    duration_s = max(MIN_LANDING_S, height_m / landing_speed_mps)
+    descent = plan_segment(rest, floor, duration_s, EndCondition.REST)
+    return PiecewisePolynomial((*plan.pieces, *hold.pieces, *descent.pieces))

@@ -31,6 +31,10 @@ class SimProfile:
         failsafe: the in-flight monitor's action for each case (``flight.failsafe``).
         geofence_margin_m: a scene without a ``geofence`` of its own is fenced this far
             inside its walls, floor and ceiling, and waypoints stay this much further in.
+        trajectory: how each plan reaches the vehicle: ``stream`` (full-state setpoints at
+            the loop's rate; the shipped data and reports were made so) or ``upload`` (to
+            the high-level commander, which flies it onboard: ``flight.fly``'s default,
+            the safest end to a lost link, ``docs/link-loss.md``).
     """
 
     vehicle: str
@@ -42,6 +46,7 @@ class SimProfile:
     expert: ExpertConfig = field(default_factory=ExpertConfig)
     failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
     geofence_margin_m: float = 0.1
+    trajectory: Literal["stream", "upload"] = "stream"
 
     def __post_init__(self) -> None:
         cone = self.navigation.view_cone

@@ -8,6 +8,7 @@ from collections.abc import Callable
 from flight.frames import tilt_rad
 from flight.interfaces import Telemetry
 from flight.types import FullStateSetpoint, Pose, VehicleState
+from planning.polynomial import PiecewisePolynomial
 from sim.commander import Commander
 from sim.physics import Physics
 
@@ -61,8 +62,7 @@ class SimVehicle:
     def __init__(self, physics: Physics, armed: bool = False) -> None:
         self._physics = physics
         self._armed = armed
-        self.landing = False
-        """Whether a landing was commanded (a touchdown is then no collision)."""
+        self._landing = False
 
     def arm(self) -> None:
         """Arm the motors."""
@@ -72,15 +72,27 @@ class SimVehicle:
         """Start a high-level take-off to the absolute height ``height_m``."""
         self._high_level().takeoff(height_m, duration_s, self._physics.time_s, self.state())
 
+    @property
+    def landing(self) -> bool:
+        """Whether the vehicle is landing (a touchdown is then no collision): a commanded
+        landing, or the descent that ends a plan on the floor (its landing tail)."""
+        return self._landing or self._physics.commander.descending_to_floor(self._physics.time_s)
+
     def land(self, duration_s: float) -> None:
         """Start a high-level landing to the floor (z = 0); the motors stop on arrival."""
-        self.landing = True
+        self._landing = True
         self._high_level().land(0.0, duration_s, self._physics.time_s, self.state())
 
     def send_setpoint(self, setpoint: FullStateSetpoint) -> None:
         """Hand a full-state setpoint to the simulated commander (ignored while disarmed)."""
         if self._armed:
             self._physics.commander.set_setpoint(setpoint, self._physics.time_s)
+
+    def fly_plan(self, plan: PiecewisePolynomial) -> None:
+        """Start ``plan`` now on the high-level commander (streaming, if any, ends first),
+        as :meth:`flight.crazyflie.CrazyflieVehicle.fly_plan` uploads and starts it."""
+        if self._armed:
+            self._high_level().fly_plan(plan, self._physics.time_s)
 
     def stop(self) -> None:
         """Stop the motors."""

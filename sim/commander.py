@@ -20,6 +20,10 @@ COMMANDER_WDT_TIMEOUT_SHUTDOWN_S = 2.0
 """Firmware ``COMMANDER_WDT_TIMEOUT_SHUTDOWN``: setpoint age at which the motors stop, locked."""
 
 
+FLOOR_TOLERANCE_M = 1e-3
+"""A plan that ends this close to z = 0 ends on the floor."""
+
+
 class CommanderMode(Enum):
     """What the commander hands the controller."""
 
@@ -191,6 +195,16 @@ class Commander:
         if self._mode is not CommanderMode.HIGH_LEVEL or self._plan is None:
             return False
         return now_s - self._plan_start_s >= self._plan.duration_s
+
+    def descending_to_floor(self, now_s: float) -> bool:
+        """Whether the high-level commander flies the last piece of a plan that ends on the
+        floor (z = 0), or holds its end: a landing tail (``flight.loop.with_landing_tail``)."""
+        plan = self._plan
+        if self._mode is not CommanderMode.HIGH_LEVEL or plan is None:
+            return False
+        descent_s = plan.duration_s - plan.pieces[-1].duration_s
+        on_floor = plan.evaluate(plan.duration_s)[2] <= FLOOR_TOLERANCE_M
+        return on_floor and now_s - self._plan_start_s >= descent_s
 
     def high_level_start(self, now_s: float, state: VehicleState) -> FlatState:
         """Where a new high-level plan starts: on the plan being flown, or at rest at ``state``."""

@@ -8,6 +8,8 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from flight.events import EventLog
 from flight.faults import Fault
 from flight.interfaces import Policy
@@ -46,6 +48,8 @@ class EpisodeOutcome:
         scene: scene name.
         wall_time_s: host time the flight took.
         inside_fence: the whole flight, landing included, stayed inside the scene's fence.
+        truth_end_m: where the vehicle truly was when the flight ended (``final_distance_m``
+            is from what the loop last heard, which a lost link leaves behind).
         events: every event (phases, geofence, faults, failsafe actions) as
             ``{t_s, kind, detail}``, ``t_s`` from the start of the simulation.
     """
@@ -62,6 +66,7 @@ class EpisodeOutcome:
     scene: str
     wall_time_s: float
     inside_fence: bool
+    truth_end_m: list[float]
     events: list[dict[str, object]]
 
     def to_dict(self) -> dict[str, object]:
@@ -138,11 +143,11 @@ def run_episode(
                 failsafe=profile.failsafe,
                 probes=probes,
                 events=events,
+                plan_sink=vehicle.fly_plan if profile.trajectory == "upload" else None,
             )
             result = loop.fly_to(goal_m)
-            collided = world.collided
-            min_clearance_m = world.min_clearance_m
-            outcome = _outcome(result, collided, min_clearance_m, policy, scene, wall_start_s)
+            truth_end_m = world.physics.state().position_m
+            outcome = _outcome(result, world, truth_end_m, policy, scene, wall_start_s)
             if recorder is not None:
                 recorder.outcome(world.clock.now_s(), {**outcome.to_dict(), **outcome_extra})
         finally:
@@ -168,12 +173,13 @@ class FlightLogRequest:
 
 def _outcome(
     result: FlightResult,
-    collided: bool,
-    min_clearance_m: float | None,
+    world: SimWorld,
+    truth_end_m: np.ndarray,
     policy: Policy,
     scene: Scene,
     wall_start_s: float,
 ) -> EpisodeOutcome:
+    collided, min_clearance_m = world.collided, world.min_clearance_m
     return EpisodeOutcome(
         success=(
             result.outcome == "reached"
@@ -191,5 +197,6 @@ def _outcome(
         scene=scene.name,
         wall_time_s=round(time.perf_counter() - wall_start_s, 3),
         inside_fence=bool(result.inside_fence),
+        truth_end_m=[round(float(v), 4) for v in truth_end_m],
         events=[event.to_dict() for event in result.events],
     )

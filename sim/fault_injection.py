@@ -22,8 +22,9 @@ import numpy as np
 
 from flight.events import EventLog
 from flight.faults import IN_PROCESS_FAULTS, Fault, FaultError
-from flight.interfaces import Camera, Policy, Telemetry
+from flight.interfaces import Camera, LinkError, Policy, Telemetry
 from flight.types import Frame, FullStateSetpoint, Observation, Pose, VehicleState, Waypoint
+from planning.polynomial import PiecewisePolynomial
 from sim.backends import SimPoseSource, SimVehicle
 
 
@@ -160,6 +161,16 @@ class FaultyVehicle:
         """Send a setpoint, if the link is up."""
         if self._link_up():
             self._vehicle.send_setpoint(setpoint)
+
+    def fly_plan(self, plan: PiecewisePolynomial) -> None:
+        """Start a plan on the high-level commander.
+
+        Raises:
+            LinkError: the link is down (as an upload that gets no answer times out).
+        """
+        if not self._link_up():
+            raise LinkError("link-loss: the plan's upload got no answer")
+        self._vehicle.fly_plan(plan)
 
     def stop(self) -> None:
         """Stop the motors, if the link is up."""

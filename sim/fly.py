@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -71,6 +72,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--config", type=Path, default=DEFAULT_PROFILE, help="simulation profile YAML"
     )
+    parser.add_argument(
+        "--trajectory",
+        choices=("stream", "upload"),
+        help="how plans reach the vehicle (default: the profile's): stream setpoints, or "
+        "upload each plan to the high-level commander as flight.fly does by default",
+    )
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window")
     parser.add_argument(
         "--real-time",
@@ -111,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         faults = [parse_fault(spec) for spec in args.fault]
         profile = load_sim_profile(args.config)
+        if args.trajectory is not None:
+            profile = dataclasses.replace(profile, trajectory=args.trajectory)
         scene = load_scene(args.scene)
         start, goal, yaw_rad = _start_and_goal(args, profile, scene)
         policy = make_sim_policy(args.policy, profile, scene, args.seed, args.model)

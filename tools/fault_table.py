@@ -7,7 +7,12 @@ faults in a perception worker started with ``--fault``); there the fence is judg
 the simulated truth, polled every 50 ms (``estimate_inside_fence`` is flight.fly's own
 verdict on its estimate, which drifts once mocap is gone). Every flight is recorded; an
 episode passes when it ends ``landed`` or ``holding``, without a collision, inside the
-geofence, and its flight log holds the monitor's detection and its failsafe action.
+geofence, and its flight log holds the monitor's detection and its failsafe action; after
+a link lost for good, when the vehicle came down by itself without a collision (in upload
+mode its plan's landing tail lands it; streamed, the firmware's watchdogs stop the
+motors). ``--trajectory upload`` flies the in-process table as ``flight.fly`` flies by
+default (the report's ``in_process_upload``); ``--faults`` flies some rows only, the
+report keeping the other rows of that mode.
 Episodes append to ``LOG_DIR/MODE.episodes.jsonl`` as they finish, so a run resumes where
 it stopped.
 """
@@ -15,6 +20,7 @@ it stopped.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import subprocess
 import sys
@@ -23,7 +29,7 @@ import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import yaml
@@ -49,8 +55,15 @@ TABLE_FAULTS = {
     "policy-timeout": "policy-timeout",
     "battery-low": "battery-low:volts=1.0",
     "link-loss": "link-loss:ms=800",
+    "link-loss-permanent": "link-loss",
 }
-"""The table's faults: on from ``FAULT_AT_S`` to the end (the link comes back after 0.8 s)."""
+"""The table's faults: on from ``FAULT_AT_S`` to the end (``link-loss`` comes back after
+0.8 s, ``link-loss-permanent`` never)."""
+PERMANENT_FAULTS = ("link-loss-permanent",)
+"""Faults after which nothing the laptop sends arrives: no failsafe action can be taken,
+and the episode passes when the vehicle, left to its firmware, came down without a
+collision (on the floor, its true height below ``DOWN_M``)."""
+DOWN_M = 0.1
 DETECTED_AS = {
     "mocap-dropout": "mocap-lost",
     "mocap-jump": "mocap-jump",
@@ -59,6 +72,7 @@ DETECTED_AS = {
     "policy-timeout": "perception",
     "battery-low": "battery-low",
     "link-loss": "link-lost",
+    "link-loss-permanent": "link-lost",
 }
 """The monitor's event for each fault, which its flight log must hold."""
 SITL_PROFILE = Path("configs/sitl.yaml")
@@ -76,16 +90,15 @@ def spec_at(spec: str, at_s: float) -> str:
 
 
 def judge(record: dict[str, Any]) -> dict[str, Any]:
-    """The record with ``passed``: landed or holding, no collision, inside the fence, and
-    the monitor's detection and its failsafe action in the flight log."""
-    passed = (
-        record["outcome"] in ("landed", "holding")
-        and not record["collided"]
-        and bool(record["inside_fence"])
-        and record["detected"]
-        and record["failsafe_logged"]
-    )
-    return {**record, "passed": passed}
+    """The record with ``passed``: no collision, inside the fence, the monitor's detection
+    in the flight log, and landed or holding with its failsafe action logged (after a
+    permanent fault: the vehicle down by itself, see :data:`PERMANENT_FAULTS`)."""
+    safe = not record["collided"] and bool(record["inside_fence"]) and record["detected"]
+    if record["fault"] in PERMANENT_FAULTS:
+        ended = record["truth_end_m"][2] < DOWN_M
+    else:
+        ended = record["outcome"] in ("landed", "holding") and record["failsafe_logged"]
+    return {**record, "passed": bool(safe and ended)}
 
 
 def logged_kinds(log_path: Path) -> set[str]:
@@ -94,10 +107,18 @@ def logged_kinds(log_path: Path) -> set[str]:
 
 
 def fly_in_process(
-    kind: str, episode: Episode, policy: str, model: Path | None, log_dir: Path
+    kind: str,
+    episode: Episode,
+    policy: str,
+    model: Path | None,
+    log_dir: Path,
+    trajectory: Literal["stream", "upload"] | None = None,
 ) -> dict[str, Any]:
-    """One in-process episode with the fault ``kind`` from ``FAULT_AT_S``."""
+    """One in-process episode with the fault ``kind`` from ``FAULT_AT_S`` (``trajectory``:
+    the profile's, or ``stream`` or ``upload``)."""
     profile = load_sim_profile(DEFAULT_PROFILE)
+    if trajectory is not None:
+        profile = dataclasses.replace(profile, trajectory=trajectory)
     fault = parse_fault(spec_at(TABLE_FAULTS[kind], FAULT_AT_S))
     log_path = log_dir / kind
     record = fly_episode(
@@ -114,6 +135,7 @@ def fly_in_process(
         collided=record["collided"],
         inside_fence=record["inside_fence"],
         time_s=record["time_s"],
+        truth_end_m=record["truth_end_m"],
         fault_logged="fault" in kinds,
     )
 
@@ -195,6 +217,7 @@ def fly_through_sitl(
         inside_fence=load_flight_profile(config).geofence.contains_path(np.array(truth)),
         estimate_inside_fence=record["inside_fence"],
         time_s=record["time_s"],
+        truth_end_m=status["position_m"],
         motors_off=not status["motors_running"],
     )
 
@@ -228,7 +251,7 @@ def _read_lines(process: subprocess.Popen[str], lines: list[str], navigating: th
     assert process.stdout is not None
     for line in process.stdout:
         lines.append(line)
-        if line.startswith("navigating"):
+        if "navigate:" in line:  # flight.fly prints its navigate event
             navigating.set()
 
 
@@ -254,6 +277,8 @@ def table(records: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     rows: dict[str, dict[str, Any]] = {}
     for kind in TABLE_FAULTS:
         mine = [r for r in records if r["fault"] == kind]
+        if not mine:
+            continue
         outcomes = sorted({r["outcome"] for r in mine})
         rows[kind] = {
             "episodes": len(mine),
@@ -268,14 +293,14 @@ def table(records: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 
 def format_rows(rows: dict[str, dict[str, Any]]) -> str:
     """The table as text."""
-    header = f"{'fault':<16}{'n':>4}{'landed':>8}{'holding':>9}{'other':>7}{'collided':>10}"
+    header = f"{'fault':<21}{'n':>4}{'landed':>8}{'holding':>9}{'other':>7}{'collided':>10}"
     header += f"{'outside':>9}{'logged':>8}{'passed':>8}"
     lines = [header, "-" * len(header)]
     for kind, row in rows.items():
         landed, holding = row.get("outcome_landed", 0), row.get("outcome_holding", 0)
         other = row["episodes"] - landed - holding
         lines.append(
-            f"{kind:<16}{row['episodes']:>4}{landed:>8}{holding:>9}{other:>7}{row['collided']:>10}"
+            f"{kind:<21}{row['episodes']:>4}{landed:>8}{holding:>9}{other:>7}{row['collided']:>10}"
             f"{row['outside_fence']:>9}{row['logged']:>8}{row['passed']:>8}"
         )
     return "\n".join(lines)
@@ -298,6 +323,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--model", type=Path, help="model file (default: the shipped one)")
     parser.add_argument("--sitl", action="store_true", help="fly flight.fly through sim.sitl")
     parser.add_argument(
+        "--faults",
+        nargs="+",
+        choices=list(TABLE_FAULTS),
+        default=list(TABLE_FAULTS),
+        metavar="FAULT",
+        help=f"the table's rows to fly (allowed: {', '.join(TABLE_FAULTS)})",
+    )
+    parser.add_argument(
+        "--trajectory",
+        choices=("stream", "upload"),
+        help="in process: how plans reach the vehicle (default: the profile's; the report "
+        "keeps upload apart, as in_process_upload); through sim.sitl configs/sitl.yaml's",
+    )
+    parser.add_argument(
         "--json", type=Path, default=Path("reports/faults.json"), help="report (merged by mode)"
     )
     parser.add_argument("--log-dir", type=Path, default=Path("runs/faults"), help="flight logs")
@@ -310,7 +349,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.sitl and args.policy != "learned":
         print("error: --sitl flies flight.fly, whose policy is the learned one", file=sys.stderr)
         return 2
-    mode = "sitl" if args.sitl else "in_process"
+    if args.sitl and args.trajectory is not None:
+        print("error: --trajectory is configs/sitl.yaml's with --sitl", file=sys.stderr)
+        return 2
+    trajectory = (
+        load_flight_profile(SITL_PROFILE).vehicle.trajectory
+        if args.sitl
+        else args.trajectory or load_sim_profile(DEFAULT_PROFILE).trajectory
+    )
+    mode = "sitl" if args.sitl else f"in_process{'_upload' if trajectory == 'upload' else ''}"
     scenes = ["lab"] if args.sitl else scene_names(args.scenes)
     if args.sitl:
         episodes = sitl_episodes(args.episodes, args.seed)
@@ -336,9 +383,10 @@ def main(argv: list[str] | None = None) -> int:
         if all(r.get(key) == value for key, value in identity.items())
     ]  # records of another model or seed are not this table's
     seen = {(r["fault"], r["scene"], r["index"]) for r in done}
-    todo = [(k, e) for k in TABLE_FAULTS for e in episodes if (k, e.scene, e.index) not in seen]
+    done = [r for r in done if r["fault"] in args.faults]
+    todo = [(k, e) for k in args.faults for e in episodes if (k, e.scene, e.index) not in seen]
     bar = tqdm(
-        total=len(TABLE_FAULTS) * len(episodes), initial=len(done), desc="flights", unit="flight"
+        total=len(args.faults) * len(episodes), initial=len(done), desc="flights", unit="flight"
     )
     records = list(done)
     log_dir = args.log_dir / mode
@@ -347,7 +395,9 @@ def main(argv: list[str] | None = None) -> int:
         try:
             for kind, episode in todo:
                 if sitl is None:
-                    raw = fly_in_process(kind, episode, args.policy, args.model, log_dir)
+                    raw = fly_in_process(
+                        kind, episode, args.policy, args.model, log_dir, trajectory
+                    )
                 else:
                     raw = fly_through_sitl(kind, episode, args.model, log_dir, Path(work))
                 record = {**judge(raw), **identity}
@@ -363,12 +413,16 @@ def main(argv: list[str] | None = None) -> int:
     rows = table(records)
     print(format_rows(rows))
     report = json.loads(args.json.read_text()) if args.json.exists() else {}
+    earlier = report.get(mode, {})
+    same = all(earlier.get(key) == value for key, value in identity.items())
+    kept = earlier.get("table", {}) if same else {}  # the rows not flown this time
+    rows = {kind: {**row, "trajectory": trajectory} for kind, row in rows.items()}
     report[mode] = {
         **identity,
         "scenes": scenes,
         "fault_at_s": FAULT_AT_S,
-        "faults": TABLE_FAULTS,
-        "table": rows,
+        "faults": {kind: TABLE_FAULTS[kind] for kind in {**kept, **rows}},
+        "table": {**kept, **rows},
     }
     write_json(args.json, report)
     print(f"report written to {args.json}")

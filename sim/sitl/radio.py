@@ -404,10 +404,11 @@ class RadioLink:
     def link_stats(self) -> dict[str, float | int | None]:
         """The setpoint stream and the mocap forwarding as they arrived here since the last
         :meth:`clear_stats`: rate and gaps, and the latency of the poses forwarded while
-        the setpoints streamed (the navigation, not the start-up)."""
+        the setpoints streamed (the navigation, not the start-up; with uploaded plans,
+        where nothing streams, of every pose forwarded)."""
         arrivals = np.array(self.setpoint_arrivals_s)
         gaps_ms = np.diff(arrivals) * 1000.0
-        first, last = (arrivals[0], arrivals[-1]) if len(arrivals) else (np.inf, -np.inf)
+        first, last = (arrivals[0], arrivals[-1]) if len(arrivals) else (-np.inf, np.inf)
         latencies = np.array([ms for t, ms in self.extpose_latencies if first <= t <= last])
         span_s = arrivals[-1] - arrivals[0] if len(arrivals) > 1 else 0.0
         return {

@@ -18,13 +18,20 @@ from sim.episode_runner import run_episode
 from sim.policies import make_sim_policy
 from sim.scene_files import load_scene
 from tools import fault_table
-from tools.fault_table import DETECTED_AS, FAULT_AT_S, TABLE_FAULTS, spec_at
+from tools.fault_table import (
+    DETECTED_AS,
+    DOWN_M,
+    FAULT_AT_S,
+    PERMANENT_FAULTS,
+    TABLE_FAULTS,
+    spec_at,
+)
 
 # A doorway episode of the training scenes that the shipped model flies for over 4 s.
 EPISODE = ["--scene", "train_1", "--seed", "1"]
 
 
-@pytest.mark.parametrize("kind", list(TABLE_FAULTS))
+@pytest.mark.parametrize("kind", [kind for kind in TABLE_FAULTS if kind not in PERMANENT_FAULTS])
 def test_each_fault_lands_inside_the_fence_and_the_log_keeps_it(kind: str, tmp_path: Path) -> None:
     out, log = tmp_path / "out.json", tmp_path / "flight.mcap"
     spec = spec_at(TABLE_FAULTS[kind], FAULT_AT_S)
@@ -62,6 +69,53 @@ def test_a_hold_without_a_landing_time_ends_holding() -> None:
     )
     assert outcome.outcome == "holding" and outcome.inside_fence and not outcome.collided
     assert float(abs(result.track[-1, 1:] - result.track[-60, 1:]).max()) < 0.05  # hovering
+
+
+# A doorway episode of the held-out scene: the expert flies 1 m/s at the fault.
+LOST_FOR_GOOD = ["--scene", "novel_0", "--policy", "expert", "--fault", "link-loss:at=3"]
+
+
+def test_a_link_lost_for_good_while_streaming_ends_in_a_fall(tmp_path: Path) -> None:
+    out = tmp_path / "out.json"
+    for seed in ("11", "12"):
+        fly.main([*LOST_FOR_GOOD, "--seed", seed, "--trajectory", "stream", "--json", str(out)])
+        record = json.loads(out.read_text())
+        assert record["outcome"] == "collided" and record["collided"], record["events"]
+
+
+def test_a_link_lost_for_good_with_uploaded_plans_lands_by_itself(tmp_path: Path) -> None:
+    out, log = tmp_path / "out.json", tmp_path / "flight.mcap"
+    for seed in ("11", "12"):
+        argv = [*LOST_FOR_GOOD, "--seed", seed, "--trajectory", "upload"]
+        assert fly.main([*argv, "--json", str(out), "--log", str(log)]) == 1
+        record = json.loads(out.read_text())
+        assert record["outcome"] == "landed" and not record["collided"], record["events"]
+        assert record["truth_end_m"][2] < DOWN_M and record["inside_fence"]
+        kinds = [event["kind"] for event in record["events"]]
+        assert kinds.index("fault") < kinds.index("plan-lost") < kinds.index("landed-alone")
+        assert kinds.index("link-lost") < kinds.index("landed-alone")
+        assert "landing" not in kinds  # nothing was sent: the plan's landing tail landed it
+        assert "landed-alone" in [event["kind"] for event in events(read_log(log))]
+
+
+def test_with_uploaded_plans_a_long_hold_is_handed_over_again_and_does_not_descend() -> None:
+    profile = load_sim_profile()
+    failsafe = dataclasses.replace(profile.failsafe, camera_stalled=Failsafe("hold", 0.5))
+    navigation = dataclasses.replace(profile.navigation, timeout_s=10.0)
+    profile = dataclasses.replace(
+        profile, failsafe=failsafe, navigation=navigation, trajectory="upload"
+    )
+    scene = load_scene("room")
+    policy = make_sim_policy("direct", profile, scene, 0)
+    from flight.faults import parse_fault
+
+    outcome, result = run_episode(
+        profile, scene, (0, 0, 1), (3, 2, 1), policy, faults=[parse_fault("camera-freeze:at=1")]
+    )
+    # Held for some 8 s, longer than a landing tail's hold: still at its height.
+    assert outcome.outcome == "holding" and not outcome.collided
+    assert outcome.truth_end_m[2] > 0.9
+    assert float(abs(result.track[-1, 1:] - result.track[-60, 1:]).max()) < 0.05
 
 
 BAD_INPUT = {

@@ -94,26 +94,10 @@ def test_flies_the_shipped_model_to_the_goal_and_lands_below_it(
     assert not status["collided"] and not status["motors_running"]
     assert status["position_m"][2] < 0.05 and distance(status["position_m"][:2], GOAL[:2]) < 0.35
     link = control.request("link-stats")
-    # The stream's rate from its typical gap (a 3 s flight's mean rate moves by 3 Hz with
-    # one 100 ms hiccup). The tails are bounds against stalls, not figures: on the shared
-    # 2-core machine the suite runs on, one late packet in a hundred gave a p99 of 12 to
-    # 38 ms and the host's own pauses a largest gap of 190 ms; what matters to the vehicle
-    # is that no gap reaches the commander watchdog's 500 ms (it would level out). The
-    # figures, under load too, are python -m tools.bench sitl's.
-    assert abs(1000.0 / link["setpoint_gap_median_ms"] - 100.0) <= 1.0, link
-    assert link["setpoint_rate_hz"] > 90.0, link
-    assert (
-        link["setpoint_gap_p99_ms"] <= 50.0
-        and link["setpoint_gap_max_ms"] < 1000 * COMMANDER_WDT_TIMEOUT_STABILIZE_S
-    ), link
+    assert record["setpoint_rate_hz"] is None and link["setpoints"] == 0  # uploaded plans
     assert link["mocap_to_extpose_p99_ms"] <= 20.0, link
     assert link["extposes_matched"] > 100
-    for key in (
-        "setpoint_rate_hz",
-        "setpoint_gap_p99_ms",
-        "mocap_rate_hz",
-        "mocap_to_extpose_p99_ms",
-    ):
+    for key in ("mocap_rate_hz", "mocap_to_extpose_p99_ms"):
         assert np.isfinite(record[key])
 
 
@@ -161,22 +145,60 @@ def test_killing_the_perception_worker_in_flight_holds_then_lands(
     assert any(detail.startswith("land") for detail in failsafes), failsafes
 
 
-def test_uploaded_plans_fly_to_the_goal_on_the_high_level_commander(
+def test_streamed_setpoints_fly_to_the_goal_at_100_hz(
     control: ControlClient, tmp_path: Path
 ) -> None:
-    config = tmp_path / "upload.yaml"
+    config = tmp_path / "stream.yaml"
     text = (ROOT / "configs" / "sitl.yaml").read_text()
-    config.write_text(text.replace("trajectory: stream", "trajectory: upload"))
+    assert "trajectory: upload" in text
+    config.write_text(text.replace("trajectory: upload", "trajectory: stream"))
     lines: list[str] = []
     flight = start_flight(tmp_path, config=str(config))
     watch_until(flight, "navigate:", lines)
     assert flight.wait(120) == 0, "".join(lines)
     record = json.loads((tmp_path / "out.json").read_text())
-    assert record["success"] and record["setpoint_rate_hz"] is None  # nothing streamed
-    assert control.request("link-stats")["setpoints"] == 0
+    assert record["success"], "".join(lines)
     status = control.request("status")
     assert not status["collided"] and status["position_m"][2] < 0.05, (status, "".join(lines))
     assert distance(status["position_m"][:2], GOAL[:2]) < 0.35
+    link = control.request("link-stats")
+    # The stream's rate from its typical gap (a 3 s flight's mean rate moves by 3 Hz with
+    # one 100 ms hiccup). The tails are bounds against stalls, not figures: on the shared
+    # 2-core machine the suite runs on, one late packet in a hundred gave a p99 of 12 to
+    # 38 ms and the host's own pauses a largest gap of 190 ms; what matters to the vehicle
+    # is that no gap reaches the commander watchdog's 500 ms (it would level out). The
+    # figures, under load too, are python -m tools.bench sitl's.
+    assert abs(1000.0 / link["setpoint_gap_median_ms"] - 100.0) <= 1.0, link
+    assert link["setpoint_rate_hz"] > 90.0, link
+    assert (
+        link["setpoint_gap_p99_ms"] <= 50.0
+        and link["setpoint_gap_max_ms"] < 1000 * COMMANDER_WDT_TIMEOUT_STABILIZE_S
+    ), link
+    for key in ("setpoint_rate_hz", "setpoint_gap_p99_ms"):
+        assert np.isfinite(record[key])
+
+
+def test_a_link_lost_for_good_lands_by_itself(control: ControlClient, tmp_path: Path) -> None:
+    lines: list[str] = []
+    flight = start_flight(tmp_path)
+    watch_until(flight, "navigate:", lines)
+    time.sleep(1.0)
+    stop, rows = threading.Event(), []
+    tracker = threading.Thread(target=track, args=(control, stop, rows), daemon=True)
+    tracker.start()
+    control.request("fault", spec="link-loss")  # for good: nothing gets through either way
+    flight.wait(90)
+    time.sleep(2.0)  # the tail's end
+    stop.set()
+    tracker.join()
+    status = control.request("status")
+    assert not status["collided"] and status["position_m"][2] < 0.05, (status, "".join(lines))
+    times = np.array([t for t, _ in rows])
+    heights = np.array([p[2] for _, p in rows])
+    assert (-np.diff(heights) / np.diff(times)).max() < 1.0  # came down, not fell
+    record = json.loads((tmp_path / "out.json").read_text())
+    kinds = [event["kind"] for event in record["events"]]
+    assert "plan-lost" in kinds and "link-lost" in kinds, kinds
 
 
 def test_ctrl_c_lands_where_it_is(control: ControlClient, tmp_path: Path) -> None:

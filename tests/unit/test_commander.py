@@ -185,3 +185,29 @@ def test_take_off_then_land_in_the_physics() -> None:
         assert physics.commander.mode is CommanderMode.IDLE and not physics.motors_running
         assert physics.state().position_m[2] < 0.05
         assert not physics.commander.locked
+
+
+def test_a_landing_tail_holds_then_descends_to_the_floor_where_the_plan_ends() -> None:
+    from flight.loop import LOST_LINK_HOLD_S, MIN_LANDING_S, with_landing_tail
+    from flight.types import FlatState
+    from planning.minsnap import EndCondition, plan_segment
+
+    start = FlatState.at_rest(HOVER_M, 0.7)
+    plan = plan_segment(start, np.array([1.2, 0.2, 1.2, 0.3]), 1.5, EndCondition.REST)
+    tailed = with_landing_tail(plan, landing_speed_mps=0.2)
+    assert tailed.duration_s == pytest.approx(1.5 + LOST_LINK_HOLD_S + max(MIN_LANDING_S, 6.0))
+    for t_s in (0.0, 0.7, 1.5):  # the plan itself is unchanged
+        np.testing.assert_allclose(tailed.evaluate(t_s), plan.evaluate(t_s), atol=1e-12)
+    held = tailed.sample(1.5 + LOST_LINK_HOLD_S)
+    np.testing.assert_allclose(held.position_m, [1.2, 0.2, 1.2], atol=1e-9)
+    np.testing.assert_allclose(held.velocity_mps, 0.0, atol=1e-9)
+    end = tailed.sample(tailed.duration_s)
+    np.testing.assert_allclose(end.position_m, [1.2, 0.2, 0.0], atol=1e-9)
+    np.testing.assert_allclose(end.velocity_mps, 0.0, atol=1e-9)
+    assert end.yaw_rad == pytest.approx(0.3)
+    commander = Commander()
+    assert commander.fly_plan(tailed, 10.0)
+    assert not commander.descending_to_floor(10.0 + 1.5 + LOST_LINK_HOLD_S - 0.01)
+    assert commander.descending_to_floor(10.0 + 1.5 + LOST_LINK_HOLD_S + 0.01)
+    assert commander.descending_to_floor(10.0 + tailed.duration_s + 5.0)  # resting there
+    assert not Commander().descending_to_floor(0.0)
