@@ -14,6 +14,7 @@ and ``latency_ms``, the model's ``model_sha256`` for a ping, or ``error``.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -35,6 +36,11 @@ from flight.worker_keys import KeysError, client_keys, is_loopback, make_keys, s
 READY = "perception worker ready:"
 STALL_S = 2.0  # how late a policy-timeout fault answers
 START_TIMEOUT_S = 120.0
+TORCH_THREADS = 1
+"""One decision on one thread: 4 to 13 ms, where torch's default threads took 4 to 300 ms
+with other work on a 2-core laptop."""
+SPAWNED_NICENESS = 5
+"""A worker spawned by flight.fly runs this much nicer than it (lowering is always allowed)."""
 HANDSHAKE_FAILURES = (
     zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL
     | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
@@ -62,8 +68,9 @@ def serve(
     printed and counted (``refused_clients`` in a ping's answer)."""
     from perception.files import SHIPPED_MODEL, file_sha256
     from perception.model import load_model
-    from perception.policy import LearnedPolicy
+    from perception.policy import LearnedPolicy, use_threads
 
+    use_threads(TORCH_THREADS)
     path = Path(model_path or SHIPPED_MODEL)
     answers = _Answers(LearnedPolicy(load_model(path)), file_sha256(path), faults)
     context: zmq.Context[Any] = zmq.Context.instance()
@@ -259,6 +266,8 @@ class WorkerProcess:
         if keys is not None:
             command += ["--keys", str(keys)]
         self.process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+        # Below the flight's own process: a decision may wait, the setpoints may not.
+        os.setpriority(os.PRIO_PROCESS, self.process.pid, SPAWNED_NICENESS)
         self.endpoint = self._wait_ready()
 
     def _wait_ready(self) -> str:

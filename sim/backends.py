@@ -56,7 +56,8 @@ class SimVehicle:
 
     Differs from hardware: the state estimate is the ground truth (no Kalman filter,
     no mocap noise or latency); commands arrive instantly with no radio loss; the
-    battery holds a nominal voltage; arming is a flag that gates the setpoints.
+    battery holds a nominal voltage; arming is a flag that gates the setpoints; ``flying``
+    is whether the motors run now (the firmware keeps the flag 2 s longer).
     """
 
     def __init__(self, physics: Physics, armed: bool = False) -> None:

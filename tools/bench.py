@@ -12,6 +12,8 @@ Benchmarks:
     perception: the learned policy's step, its encoder and decoder, the paper's ResNet-50 encoder.
     recorder: the flight loop's tick latency with and without a flight log, same flights.
     sitl: the sim.sitl stand-ins through cflib, motioncapture and CPX (connect, log, rates).
+    stream: flight.fly's setpoint stream through sim.sitl, quiet and beside ``--load N``
+        CPU-bound processes (rate, gap p99 and max, mocap to extpose p99).
     ray: seconds per 100 cheap flights with --ray local against the local pool, same flights.
     tracking: the onboard controllers' closed-loop tracking (RMS, max) on hover, steps and
         min-snap tours at 0.5, 1 and 1.5 m/s, this tree against ``--baseline REV``.
@@ -37,6 +39,7 @@ from tools import (
     bench_recorder,
     bench_sim,
     bench_sitl,
+    bench_stream,
     bench_tracking,
     bench_train,
 )
@@ -50,6 +53,7 @@ BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
     "recorder": bench_recorder.run,
     "sim": bench_sim.run,
     "sitl": bench_sitl.run,
+    "stream": bench_stream.run,
     "tracking": bench_tracking.run,
     "train": bench_train.run,
 }
