@@ -21,6 +21,7 @@ import contextlib
 import dataclasses
 import gc
 import math
+import os
 import signal
 import sys
 import time
@@ -63,6 +64,10 @@ POLICIES = ("learned", "direct")
 FIRST_FRAME_TIMEOUT_S = 4.0
 FIRST_POSE_TIMEOUT_S = 4.0
 GIL_SWITCH_INTERVAL_S = 0.0005
+FLIGHT_NICENESS = -10
+"""The flight's priority where the OS allows it (root, or CAP_SYS_NICE): every thread
+started after it (cflib's, mocap's) inherits it, so the stream keeps its pace beside other
+work on the laptop."""
 TELEMETRY_LOG_PERIOD_S = 0.1
 PROGRESS_PERIOD_S = 1.0
 PHASES = frozenset(
@@ -381,6 +386,18 @@ def link_figures(flight: HardwareFlight, start_s: float) -> dict[str, float | No
     return figures
 
 
+def _raise_priority() -> None:
+    """Run at :data:`FLIGHT_NICENESS` if allowed; say so in one line if not."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, FLIGHT_NICENESS)
+    except PermissionError:
+        print(
+            f"priority: normal (nice {FLIGHT_NICENESS} needs root or CAP_SYS_NICE; the "
+            "stream may stutter beside other work)",
+            flush=True,
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Fly; exit 0 on success, 1 on a failed flight or check, 2 on bad input."""
     args = parse_args(argv)
@@ -394,6 +411,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     keep_cflib_logs(args.debug)
+    _raise_priority()
     started_wall_s = time.monotonic()
     try:
         flight = HardwareFlight(profile, args.policy, model)
