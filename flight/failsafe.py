@@ -205,7 +205,9 @@ class FlightMonitor:
         last, self._last_pose = self._last_pose, pose
         if pose is None:
             return True, "no pose of the rigid body", None
-        if last is not None and pose.stamp_s > last.stamp_s and not self._mocap_jumped:
+        # The jump is judged against the vehicle's velocity, which a lost link leaves stale.
+        heard = probes.link_age_s(now_s) <= self._config.link_lost.after_s
+        if heard and last is not None and pose.stamp_s > last.stamp_s and not self._mocap_jumped:
             expected = last.position_m + state.velocity_mps * (pose.stamp_s - last.stamp_s)
             jump_m = float(np.linalg.norm(pose.position_m - expected))
             if jump_m > self._config.mocap_lost.jump_m:

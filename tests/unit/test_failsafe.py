@@ -102,6 +102,24 @@ def test_a_mocap_jump_is_latched() -> None:
     assert events.kinds() == ["mocap-jump", "mocap-lost"]
 
 
+def test_with_the_link_lost_a_pose_off_the_stale_velocity_is_no_jump() -> None:
+    probes = Probes()
+    mon, events = monitor(probes)
+    run(mon, probes, TICKS[:50])
+    stale = VehicleState(
+        0.49,
+        np.array([0.0, 0.0, 1.0]),
+        np.array([0.5, 0.0, 0.0]),
+        np.array([0, 0, 0, 1.0]),
+        np.zeros(3),
+    )  # last heard flying at 0.5 m/s; the vehicle has stopped since
+    probes.link_age = 1.0
+    for now_s in (0.5, 1.4, 2.3):  # checks 0.9 s apart, as while uploads time out
+        probes.pose = Pose(now_s, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 0.0, 1.0]))
+        mon.check(now_s, stale)
+    assert "mocap-jump" not in events.kinds() and "link-lost" in events.kinds()
+
+
 def test_a_stalled_camera_holds_then_lands_and_a_recovery_resumes() -> None:
     probes = Probes()
     mon, events = monitor(probes)
