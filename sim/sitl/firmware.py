@@ -23,7 +23,13 @@ import struct
 
 import numpy as np
 
-from flight.frames import quat_to_roll_pitch_yaw, quat_to_yaw, tilt_rad, wrap_angle
+from flight.frames import (
+    quat_to_matrix,
+    quat_to_roll_pitch_yaw,
+    quat_to_yaw,
+    tilt_rad,
+    wrap_angle,
+)
 from flight.types import FlatState, FullStateSetpoint, VehicleState
 from planning.polynomial import N_COEFFS, Piece, PiecewisePolynomial
 from sim.backends import TUMBLE_TILT_RAD
@@ -32,6 +38,7 @@ from sim.physics import Physics
 from sim.sitl.battery import Battery
 from sim.sitl.estimator import ExternalPoseEstimator
 from sim.sitl.toc import CONTROLLER_DEFAULTS, PARAM_DEFAULTS
+from sim.stabilizer.pid_controller import PidController
 from sim.stabilizer.setpoint import Setpoint
 from sim.stabilizer.stabilizer import UnsimulatedControllerError
 
@@ -414,6 +421,15 @@ class SimFirmware:
                 "radio.isConnected": 1,
             }
         )
+        values.update(_pid_log_values(self.physics.stabilizer.pid))
+        # The IMU as the sensors task logs it: body rates (deg/s), specific force (g).
+        rotation = quat_to_matrix(quat)
+        specific_g = rotation.T @ (self._acceleration_mps2 / 9.81 + np.array([0.0, 0.0, 1.0]))
+        for axis, rate, force in zip(
+            "xyz", np.degrees(estimate.body_rates_radps), specific_g, strict=True
+        ):
+            values[f"gyro.{axis}"] = float(rate)
+            values[f"acc.{axis}"] = float(force)
         target = self.target
         if target is not None:
             for axis, position, velocity in zip(
@@ -478,3 +494,15 @@ def relative_plan(
         coeffs[:, 0] += shift
         pieces.append(Piece(piece.duration_s, coeffs))
     return PiecewisePolynomial(tuple(pieces))
+
+
+def _pid_log_values(pid: PidController) -> dict[str, float]:
+    """The PID controller's ``controller`` and ``posCtl`` log variables: its desired
+    attitude and rates (deg, deg/s) and its body-yaw-aligned position and velocity targets,
+    as the firmware logs them (they hold still while another controller flies)."""
+    angles = ("roll", "pitch", "yaw")
+    values = {f"controller.{axis}": pid.attitude[axis].desired for axis in angles}
+    values |= {f"controller.{axis}Rate": pid.rate[axis].desired for axis in angles}
+    values |= {f"posCtl.target{axis.upper()}": pid.position[axis].desired for axis in "xyz"}
+    values |= {f"posCtl.targetV{axis.upper()}": pid.velocity[f"v{axis}"].desired for axis in "xyz"}
+    return values

@@ -15,12 +15,14 @@ from cflib.utils.encoding import compress_quaternion as cflib_compress
 from flight.faults import FaultError, parse_fault
 from flight.types import FlatState, VehicleState
 from planning.polynomial import Piece, PiecewisePolynomial
+from sim.physics import Physics
 from sim.sitl.battery import Battery
 from sim.sitl.crtp import Packet, compress_quaternion, decompress_quaternion
 from sim.sitl.estimator import ExternalPoseEstimator
-from sim.sitl.firmware import _reversed, _scaled, relative_plan
+from sim.sitl.firmware import SimFirmware, _reversed, _scaled, relative_plan
 from sim.sitl.radio import receive_stamped, stamped_socket
 from sim.sitl.toc import LOG_TOC, PARAM_DEFAULTS, PARAM_TOC, PARAM_TYPE_IDS, Entry, Toc
+from sim.vehicle_params import load_vehicle
 
 
 def test_toc_elements_parse_in_cflib_with_their_names_types_and_access() -> None:
@@ -169,3 +171,27 @@ def test_the_param_toc_lists_every_deck_flag_the_pc_client_reads() -> None:
         entry = names[f"deck.{deck}"]
         assert entry.ctype == "uint8" and entry.read_only and PARAM_DEFAULTS[f"deck.{deck}"] == 0
     assert PARAM_DEFAULTS["deck.bcAI"] == 1
+
+
+# The variables of the log blocks the PC client (cfclient 2026.8.1) starts at connect: its
+# default blocks (stabilizer, the PID-tuning plots) and its flight tab.
+PC_CLIENT_LOG_VARIABLES = (
+    *(f"controller.{axis}{rate}" for axis in ("roll", "pitch", "yaw") for rate in ("", "Rate")),
+    *(f"gyro.{axis}" for axis in "xyz"),
+    *(f"posCtl.target{kind}{axis}" for kind in ("", "V") for axis in "XYZ"),
+    *(f"stabilizer.{angle}" for angle in ("roll", "pitch", "yaw")),
+    *(
+        f"stateEstimate.{name}"
+        for name in ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw")
+    ),
+)
+
+
+def test_the_log_toc_has_every_variable_the_pc_client_logs_and_each_has_a_value() -> None:
+    names = {entry.full_name: entry for entry in LOG_TOC.entries}
+    assert all(names[name].ctype == "float" for name in PC_CLIENT_LOG_VARIABLES)
+    with Physics(load_vehicle("cf21"), 500.0) as physics:
+        values = SimFirmware(physics, np.random.default_rng(0)).log_values(physics.time_s)
+    assert set(PC_CLIENT_LOG_VARIABLES) <= set(values)
+    assert values["acc.z"] == pytest.approx(1.0, abs=1e-6)  # at rest: 1 g up, in the body
+    assert values["acc.x"] == pytest.approx(0.0, abs=1e-6) and values["gyro.z"] == 0.0
