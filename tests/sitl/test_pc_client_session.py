@@ -1,0 +1,83 @@
+"""The Crazyflie PC client's own connect sequence, replayed to ``sim.sitl``.
+
+``tests/data/cfclient-session.json`` holds every datagram cfclient sent in its first 11 s
+against the stand-in (how it was recorded is in the file). Replayed in order, each must be
+understood, each log block the client creates must be accepted and started, and every log
+packet must carry its whole block: a block id, a 3-byte timestamp and each variable in the
+type the client asked it to be sent as.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import time
+from pathlib import Path
+
+from sitl_clients import PROFILE
+
+from sim.sitl.bus import ControlClient
+from sim.sitl.crtp import Packet
+from sim.sitl.crtp import Port as CrtpPort
+
+SESSION = Path(__file__).resolve().parents[1] / "data" / "cfclient-session.json"
+LOG_SIZES = {1: 1, 2: 2, 3: 4, 4: 1, 5: 2, 6: 4, 7: 4, 8: 2}
+"""Bytes of each log type id (``log.h``)."""
+CREATE, APPEND, START, START_V2 = 6, 7, 3, 8
+TIMESTAMPED_BYTES = 4  # the block id and the 3-byte millisecond timestamp
+LISTEN_S = 3.0
+
+
+def _block_sizes(datagrams: list[bytes]) -> dict[int, int]:
+    """Each created block's log packet length, from the client's create and append commands."""
+    sizes: dict[int, int] = {}
+    for datagram in datagrams:
+        packet = Packet.decode(datagram)
+        if packet.port != CrtpPort.LOG or packet.channel != 1 or len(packet.data) < 2:
+            continue
+        command, block_id, items = packet.data[0], packet.data[1], packet.data[2:]
+        if command in (CREATE, APPEND):
+            variables = sum(LOG_SIZES[items[i] & 0x0F] for i in range(0, len(items) - 2, 3))
+            sizes[block_id] = sizes.get(block_id, TIMESTAMPED_BYTES) + variables
+    return sizes
+
+
+def test_the_pc_client_session_is_answered_and_its_log_blocks_stream_whole(
+    control: ControlClient,
+) -> None:
+    rows = json.loads(SESSION.read_text())["datagrams"]
+    datagrams = [bytes.fromhex(row["hex"]) for row in rows]
+    expected = _block_sizes(datagrams)
+    assert len(expected) >= 3  # the client's stabilizer and PID-tuning blocks
+    host, port = PROFILE.radio.udp_address
+    answers: list[Packet] = []
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as link:
+        link.settimeout(0.005)
+        started_s = time.monotonic()
+        for row, datagram in zip(rows, datagrams, strict=True):
+            while time.monotonic() - started_s < row["t_s"]:
+                _receive(link, answers)
+            link.sendto(datagram, (host, port))
+        listen_until_s = time.monotonic() + LISTEN_S
+        while time.monotonic() < listen_until_s:
+            link.sendto(b"\xff", (host, port))  # the client's null packets keep the link up
+            _receive(link, answers)
+    assert control.request("link-stats")["packets_malformed"] == 0
+    log_control = [a.data for a in answers if a.port == CrtpPort.LOG and a.channel == 1]
+    created = [d for d in log_control if d[0] in (CREATE, APPEND, START, START_V2)]
+    assert created and all(status == 0 for _, _, status in created), created
+    data = [a.data for a in answers if a.port == CrtpPort.LOG and a.channel == 2]
+    by_block = {block_id: [d for d in data if d[0] == block_id] for block_id in expected}
+    assert all(by_block[block_id] for block_id in expected), {
+        k: len(v) for k, v in by_block.items()
+    }
+    short = [(d[0], len(d)) for d in data if len(d) != expected[d[0]]]
+    assert not short, (short[:5], expected)
+
+
+def _receive(link: socket.socket, answers: list[Packet]) -> None:
+    try:
+        datagram = link.recv(64)
+    except TimeoutError:
+        return
+    answers.append(Packet.decode(datagram))
