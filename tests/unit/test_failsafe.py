@@ -42,9 +42,13 @@ class Probes:
         self.distrusted.append(True)
 
 
-def state(now_s: float, position: tuple[float, float, float] = (0.0, 0.0, 1.0)) -> VehicleState:
+def state(
+    now_s: float,
+    position: tuple[float, float, float] = (0.0, 0.0, 1.0),
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> VehicleState:
     return VehicleState(
-        now_s, np.array(position), np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3)
+        now_s, np.array(position), np.array(velocity), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3)
     )
 
 
@@ -106,13 +110,7 @@ def test_with_the_link_lost_a_pose_off_the_stale_velocity_is_no_jump() -> None:
     probes = Probes()
     mon, events = monitor(probes)
     run(mon, probes, TICKS[:50])
-    stale = VehicleState(
-        0.49,
-        np.array([0.0, 0.0, 1.0]),
-        np.array([0.5, 0.0, 0.0]),
-        np.array([0, 0, 0, 1.0]),
-        np.zeros(3),
-    )  # last heard flying at 0.5 m/s; the vehicle has stopped since
+    stale = state(0.49, velocity=(0.5, 0.0, 0.0))  # last heard at 0.5 m/s; it stopped since
     probes.link_age = 1.0
     for now_s in (0.5, 1.4, 2.3):  # checks 0.9 s apart, as while uploads time out
         probes.pose = Pose(now_s, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 0.0, 1.0]))
@@ -169,13 +167,7 @@ def test_a_lost_link_acts_when_it_is_back() -> None:
 def test_a_predicted_fence_breach_lands() -> None:
     probes = Probes()
     mon, events = monitor(probes)
-    moving = VehicleState(
-        0.0,
-        np.array([1.6, 0.0, 1.0]),
-        np.array([1.0, 0.0, 0.0]),
-        np.array([0.0, 0.0, 0.0, 1.0]),
-        np.zeros(3),
-    )
+    moving = state(0.0, (1.6, 0.0, 1.0), (1.0, 0.0, 0.0))
     probes.pose = Pose(0.0, moving.position_m, moving.quat_xyzw)
     verdict = mon.check(0.0, moving)
     assert verdict.action == "land" and verdict.reason == "geofence"
