@@ -49,6 +49,7 @@ def test_the_pc_client_session_is_answered_and_its_log_blocks_stream_whole(
     datagrams = [bytes.fromhex(row["hex"]) for row in rows]
     expected = _block_sizes(datagrams)
     assert len(expected) >= 3  # the client's stabilizer and PID-tuning blocks
+    malformed_before = control.request("link-stats")["packets_malformed"]  # the fuzz tests'
     host, port = PROFILE.radio.udp_address
     answers: list[Packet] = []
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as link:
@@ -62,7 +63,7 @@ def test_the_pc_client_session_is_answered_and_its_log_blocks_stream_whole(
         while time.monotonic() < listen_until_s:
             link.sendto(b"\xff", (host, port))  # the client's null packets keep the link up
             _receive(link, answers)
-    assert control.request("link-stats")["packets_malformed"] == 0
+    assert control.request("link-stats")["packets_malformed"] == malformed_before
     log_control = [a.data for a in answers if a.port == CrtpPort.LOG and a.channel == 1]
     created = [d for d in log_control if d[0] in (CREATE, APPEND, START, START_V2)]
     assert created and all(status == 0 for _, _, status in created), created
