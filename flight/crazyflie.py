@@ -12,8 +12,9 @@ this process dies, the vehicle finishes its plan, holds, and lands by itself. Wi
 arming on, so that the vehicle stops within a second instead (a stream left alone levels
 out, drifts and stops its motors after 2 s; checks before take-off never start it, so
 they leave the vehicle as they found it); in upload mode the watchdog is not armed, since
-it would cut the motors during the tail (``docs/link-loss.md``). Mocap poses are forwarded with
-``send_extpose`` by :meth:`forward_pose`, which the pose source calls from its own thread.
+it would cut the motors during the tail (``docs/link-loss.md``). Mocap poses are
+forwarded with ``send_extpose`` by :meth:`forward_pose`, which the pose source calls from
+its own thread.
 
 Units on the wire: cflib's full-state setpoint multiplies the body rates by 1000 and
 the firmware reads them as mrad/s, so rates are handed to cflib in rad/s.

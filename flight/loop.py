@@ -599,9 +599,7 @@ class NavigationLoop:
             return
         hold = FullStateSetpoint.hover(goal, yaw_rad)
         if self._plan_sink is not None:  # the commander's plan to the goal, held at its end
-            target = np.append(goal, yaw_rad)
-            duration_s = segment_duration_s(moving, target, config.limits, EndCondition.REST)
-            self._hand_over(plan_segment(moving, target, duration_s, EndCondition.REST))
+            self._hand_over(self._to_rest(moving, np.append(goal, yaw_rad)))
         pacer = Pacer(self._clock, config.setpoint_rate_hz)
         end_s = self._clock.now_s() + config.hover_after_s
         while (now_s := pacer.next_tick()) < end_s:
@@ -614,7 +612,11 @@ class NavigationLoop:
         limits = self._config.limits
         speed_mps = float(np.linalg.norm(start.velocity_mps))
         stop = start.position_m + start.velocity_mps * speed_mps / limits.max_accel_mps2
-        target = np.append(stop, start.yaw_rad)
+        return self._to_rest(start, np.append(stop, start.yaw_rad))
+
+    def _to_rest(self, start: FlatState, target: np.ndarray) -> PiecewisePolynomial:
+        """The quickest segment within the limits from ``start`` to rest at ``target``."""
+        limits = self._config.limits
         duration_s = segment_duration_s(start, target, limits, EndCondition.REST)
         return plan_segment(start, target, duration_s, EndCondition.REST)
 

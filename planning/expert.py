@@ -156,14 +156,14 @@ class ExpertPolicy:
             [decision.targets for decision in pending],
             pending[0].field if pending else None,
         )
-        scored = dict(zip(map(id, pending), scores, strict=True))
+        scored = iter(scores)  # in the order of the pending decisions
         waypoints = []
         for decision in decisions:
             if isinstance(decision, Waypoint):
                 self.last_scores = None
                 waypoints.append(decision)
                 continue
-            self.last_scores = scored[id(decision)]
+            self.last_scores = next(scored)
             chosen = self.last_scores.targets[self._choose(self.last_scores)]
             offset = world_to_heading(chosen[:3] - decision.position_m, decision.yaw_rad)
             waypoints.append(Waypoint(offset, float(wrap_angle(chosen[3] - decision.yaw_rad))))

@@ -8,8 +8,6 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from flight.events import EventLog
 from flight.faults import Fault
 from flight.interfaces import Policy
@@ -146,8 +144,7 @@ def run_episode(
                 plan_sink=vehicle.fly_plan if profile.trajectory == "upload" else None,
             )
             result = loop.fly_to(goal_m)
-            truth_end_m = world.physics.state().position_m
-            outcome = _outcome(result, world, truth_end_m, policy, scene, wall_start_s)
+            outcome = _outcome(result, world, policy, scene, wall_start_s)
             if recorder is not None:
                 recorder.outcome(world.clock.now_s(), {**outcome.to_dict(), **outcome_extra})
         finally:
@@ -174,7 +171,6 @@ class FlightLogRequest:
 def _outcome(
     result: FlightResult,
     world: SimWorld,
-    truth_end_m: np.ndarray,
     policy: Policy,
     scene: Scene,
     wall_start_s: float,
@@ -197,6 +193,6 @@ def _outcome(
         scene=scene.name,
         wall_time_s=round(time.perf_counter() - wall_start_s, 3),
         inside_fence=bool(result.inside_fence),
-        truth_end_m=[round(float(v), 4) for v in truth_end_m],
+        truth_end_m=[round(float(v), 4) for v in world.physics.state().position_m],
         events=[event.to_dict() for event in result.events],
     )

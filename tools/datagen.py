@@ -137,14 +137,14 @@ class RecordingMixture:
         """The expert's or the network's waypoint; the expert's is recorded either way,
         with the extra views' (all labelled in one batch, :meth:`ExpertPolicy.propose_many`)."""
         assert observation.image is not None
-        flown_by_network = self._network is not None and self._rng.random() >= self._alpha
+        network = self._network
+        flying = network if network is not None and self._rng.random() >= self._alpha else None
         drawn = [self._extra_view(observation) for _ in range(self._views)]
         views = [view for view in drawn if view is not None]
         labels = self._expert.propose_many([observation, *(moved for moved, _ in views)])
         chosen, by = labels[0], FLOWN_BY_EXPERT
-        if flown_by_network:
-            assert self._network is not None
-            chosen, by = self._network.propose(observation), FLOWN_BY_NETWORK
+        if flying is not None:
+            chosen, by = flying.propose(observation), FLOWN_BY_NETWORK
         self._record(observation, observation.image.rgb, labels[0], by)
         for (moved, rgb), label in zip(views, labels[1:], strict=True):
             self._record(moved, rgb, label, EXTRA_VIEW)
