@@ -20,13 +20,13 @@ thread), the encoder runs with its batch norms folded into its convolutions, and
 recoloured look's gamma and gain go through a table of the 256 values (the same looks,
 bit for bit); the features of every view are one float16 array, standardised once into
 bfloat16, and the decoder's layers run in bfloat16 under autocast (weights, fused AdamW
-and the loss in float32); torch runs on one thread (``--threads``), since two stall
-each other whenever anything else runs on the cores. ``python -m tools.bench train
---samples 20000`` (this code against 53eb444's in one process, scaled to the shipped
-model's 213,511 samples, idle machine): encoding 1,206 -> 598 s, an epoch 50.0 -> 25.9 s,
-the shipped run 2,330 -> 1,209 s (1.93x; its measured 1,644.7 s would be 854 s). On the
-small real dataset (3,803 samples, seeds 0-2) the kept validation MSE is 0.0986, 0.0748,
-0.0962 against 0.0992, 0.0803, 0.0992.
+and the loss in float32). Torch runs on its default threads (``--threads``: 1 where
+other work shares the cores, as two then stall each other). The learning rate falls
+along half a cosine to 0 at the last of 20 epochs (``--schedule``; the paper keeps it
+constant): on the faithful vehicle's data (214,667 samples) that kept a validation MSE
+of 0.0951 in 518 s, against 0.0960 in 1,533 s for 40 epochs at the constant rate, and
+its model flew 93.0 % of the 200 ``train`` and 83.5 % of the 200 ``novel`` episodes
+against 91.5 and 82.0 % (docs/results.md, "Training speed").
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from __future__ import annotations
 import copy
 import csv
 import hashlib
+import math
 import sys
 import time
 import zlib
@@ -56,7 +57,7 @@ from flight.cli import ArgumentParser, at_least, fraction, write_json
 from perception.dataset import Samples, flight_files, load_samples, read_manifest
 from perception.encoder_interface import Encoder
 from perception.encoders import ENCODER_KINDS, load_encoder, to_input
-from perception.files import DEFAULT_ENCODER, file_sha256
+from perception.files import DECODER_EPOCHS, DEFAULT_ENCODER, file_sha256
 from perception.model import WaypointModel
 from perception.network import (
     DEFAULT_DECODER,
@@ -73,9 +74,10 @@ LEARNING_RATE = 4e-4  # the paper's 1e-4 at 256, scaled with the batch and doubl
 WEIGHT_DECAY = 1e-2  # the paper's
 COLOUR_COPIES = 2  # recoloured copies of every sample (the shipped model's setting)
 PATIENCE_EPOCHS = 0  # early stopping off by default
-TORCH_THREADS = 1  # on 2 cores, two threads fight whatever else runs there
+SCHEDULES = ("constant", "cosine")  # the learning rate over the epochs
+SCHEDULE = "cosine"  # 20 epochs of it beat 40 at the constant rate (docs/results.md)
 ENCODE_BATCH = 64  # images per encoder call (faster than larger batches here)
-ENCODE_WORKERS = 2  # flights encoded at once, each on the caller's torch threads
+ENCODE_WORKERS = 2  # flights encoded at once, sharing the caller's torch threads
 CHUNK_ROWS = 2048  # rows at a time when standardising the inputs (a buffer in cache)
 
 View = tuple[bool, int]  # (left-right mirrored, recoloured look; 0: as recorded)
@@ -90,12 +92,25 @@ class TrainSettings:
         learning_rate, weight_decay: AdamW's.
         patience_epochs: stop once this many epochs in a row bring no lower validation
             loss (0: run every epoch).
+        schedule: ``constant`` keeps ``learning_rate``; ``cosine`` lowers it step by
+            step along half a cosine, from ``learning_rate`` to 0 at the last epoch.
     """
 
     batch_size: int = BATCH_SIZE
     learning_rate: float = LEARNING_RATE
     weight_decay: float = WEIGHT_DECAY
     patience_epochs: int = PATIENCE_EPOCHS
+    schedule: str = SCHEDULE
+
+    def __post_init__(self) -> None:
+        if self.schedule not in SCHEDULES:
+            raise ValueError(f"schedule {self.schedule!r}: allowed are {', '.join(SCHEDULES)}")
+
+    def rate_at(self, step: int, steps: int) -> float:
+        """The learning rate of optimiser step ``step`` of ``steps`` in all."""
+        if self.schedule == "constant":
+            return self.learning_rate
+        return 0.5 * self.learning_rate * (1.0 + math.cos(math.pi * step / steps))
 
 
 DEFAULT_SETTINGS = TrainSettings()
@@ -168,8 +183,9 @@ def cached_features(
     def encode(job: tuple[Path, list[View]]) -> list[np.ndarray]:
         return _encode_views(fast, data_dir, *job)
 
-    # Whole flights at a time on each worker thread: nothing for the threads to wait on.
-    threads = torch.get_num_threads()
+    # Whole flights at a time on each worker thread, the caller's torch threads shared out
+    # among them: nothing for the threads to wait on.
+    threads = max(1, torch.get_num_threads() // ENCODE_WORKERS)
     pool = ThreadPoolExecutor(
         ENCODE_WORKERS, initializer=torch.set_num_threads, initargs=(threads,)
     )
@@ -304,6 +320,8 @@ def train_decoder(
         fused=True,
     )
     generator = torch.Generator().manual_seed(seed)
+    steps_per_epoch = -(-len(train_index) // settings.batch_size)
+    total_steps = epochs * steps_per_epoch
     history: list[dict[str, float]] = []
     best_loss, best_state = float("inf"), decoder.state_dict()
     first_epoch = 0
@@ -333,7 +351,9 @@ def train_decoder(
         decoder.train()
         order = train_index[torch.randperm(len(train_index), generator=generator)]
         total = torch.zeros((), dtype=torch.float64)
-        for start in range(0, len(order), settings.batch_size):
+        for step, start in enumerate(range(0, len(order), settings.batch_size)):
+            for group in optimiser.param_groups:
+                group["lr"] = settings.rate_at(epoch * steps_per_epoch + step, total_steps)
             batch = order[start : start + settings.batch_size]
             with torch.autocast("cpu", dtype=torch.bfloat16):
                 predicted = _outputs(decoder, inputs.index_select(0, batch))
@@ -477,10 +497,11 @@ def _outputs(decoder: WaypointDecoder, inputs: torch.Tensor) -> torch.Tensor:
 
 
 @contextmanager
-def torch_threads(count: int) -> Iterator[None]:
-    """Torch's CPU threads set to ``count`` within the block, restored after it."""
+def torch_threads(count: int | None) -> Iterator[None]:
+    """Torch's CPU threads set to ``count`` (None: left as they are) within the block,
+    restored after it."""
     previous = torch.get_num_threads()
-    torch.set_num_threads(count)
+    torch.set_num_threads(count or previous)
     try:
         yield
     finally:
@@ -491,7 +512,7 @@ def train_model(
     data_dir: Path | Sequence[Path],
     out: Path,
     encoder_checkpoint: Path = DEFAULT_ENCODER,
-    epochs: int = 40,
+    epochs: int = DECODER_EPOCHS,
     seed: int = 0,
     val_fraction: float = 0.1,
     config: DecoderConfig = DEFAULT_DECODER,
@@ -499,7 +520,7 @@ def train_model(
     mirror: bool = True,
     colour_copies: int = COLOUR_COPIES,
     settings: TrainSettings = DEFAULT_SETTINGS,
-    threads: int = TORCH_THREADS,
+    threads: int | None = None,
 ) -> WaypointModel:
     """Train on every flight in ``data_dir`` (one data folder or several) and save the
     model to ``out`` with its losses
@@ -508,7 +529,8 @@ def train_model(
     With ``mirror`` every sample is also used left-right mirrored (image, goal, velocity,
     yaw rate and waypoint), which doubles the data for free: the world has no handedness.
     ``colour_copies`` more copies of every sample show its image :func:`recoloured`, so
-    the decoder leans on shapes more than on colours. Torch runs on ``threads`` threads.
+    the decoder leans on shapes more than on colours. Torch runs on ``threads`` threads
+    (None: its default, one per core).
 
     Raises:
         ValueError: the folder holds no flights.
@@ -529,6 +551,7 @@ def train_model(
         name = encoder_id(encoder_checkpoint)
         features = _view_features(encoder, name, folders, per_folder, samples, views)
         state, targets = _view_labels(samples, views)
+        threads_used = torch.get_num_threads()
         setup_s = time.monotonic() - started_s
         decoder, history = train_decoder(
             features,
@@ -559,7 +582,7 @@ def train_model(
         "colour_copies": colour_copies,
         "seed": seed,
         **asdict(settings),
-        "threads": threads,
+        "threads": threads_used,
         "best_val_loss": min(losses),
         # Every epoch's time, those of an interrupted run included, and this run's set-up.
         "train_s": round(setup_s + sum(row["epoch_s"] for row in history), 1),
@@ -670,7 +693,10 @@ def main(argv: list[str] | None = None) -> int:
         help="encoder checkpoint (for taskonomy_normals the visualpriors normal encoder file)",
     )
     parser.add_argument(
-        "--epochs", type=at_least(1), default=40, help="most passes over the data (early stop)"
+        "--epochs",
+        type=at_least(1),
+        default=DECODER_EPOCHS,
+        help="most passes over the data (early stop)",
     )
     parser.add_argument(
         "--seed", type=int, default=0, help="seed of the split, the batches and the weights"
@@ -694,7 +720,16 @@ def main(argv: list[str] | None = None) -> int:
         help="stop after this many epochs without a lower validation loss (0: never)",
     )
     parser.add_argument(
-        "--threads", type=at_least(1), default=TORCH_THREADS, help="torch CPU threads"
+        "--schedule",
+        choices=SCHEDULES,
+        default=DEFAULT_SETTINGS.schedule,
+        help="learning rate over the epochs: constant, or cosine down to 0 at the last",
+    )
+    parser.add_argument(
+        "--threads",
+        type=at_least(1),
+        help="torch CPU threads (default: torch's, one per core; 1 where other work shares "
+        "the cores)",
     )
     args = parser.parse_args(argv)
     try:
@@ -707,7 +742,9 @@ def main(argv: list[str] | None = None) -> int:
             args.val_fraction,
             encoder_kind=args.encoder_kind,
             colour_copies=args.colour_copies,
-            settings=replace(DEFAULT_SETTINGS, patience_epochs=args.patience),
+            settings=replace(
+                DEFAULT_SETTINGS, patience_epochs=args.patience, schedule=args.schedule
+            ),
             threads=args.threads,
         )
     except (FileNotFoundError, ValueError) as error:

@@ -13,13 +13,14 @@ shared machine:
 - ``load_cached_old_s``, ``load_cached_new_s``: reading every view back from the cache;
 - ``setup_old_s``, ``setup_new_s``: ``train_decoder``'s set-up before its first epoch
   (input statistics; the new code also standardises every input once), medians;
-- ``epoch_old_s``, ``epoch_new_s``: one epoch (training and validation), medians; the
-  old code on torch's default threads (``default_threads``), the new on
-  ``TORCH_THREADS``; ``epoch_old_1_thread_s`` and ``epoch_new_2_threads_s`` the other
-  way round;
+- ``epoch_old_s``, ``epoch_new_s``: one epoch (training and validation), medians, both
+  on torch's default threads (``default_threads``); ``epoch_old_1_thread_s`` and
+  ``epoch_new_1_thread_s`` both on one;
 - ``*_ratio``: old over new (``epoch_1_thread_ratio``: both on one thread);
 - ``projected_*_s``: for the shipped model's 213,511 samples (the figures scaled by
-  213,511 / N) and its 40 epochs: ``from_scratch`` encodes every sample,
+  213,511 / N), the old code's 40 epochs and the new code's ``DECODER_EPOCHS`` (20,
+  cosine; the validation loss they keep is compared in docs/results.md):
+  ``from_scratch`` encodes every sample,
   ``shipped_run`` only the 55,302 of the two folders the shipped run had not cached and
   reads the rest from the cache (the 1,644.7 s of ``perception/models/learned.json``
   were measured that way);
@@ -67,7 +68,7 @@ def run(samples: str = str(SHIPPED_SAMPLES)) -> dict[str, float]:
     from perception import train
     from perception.dataset import flight_files, load_samples
     from perception.encoders import load_encoder
-    from perception.files import DEFAULT_ENCODER
+    from perception.files import DECODER_EPOCHS, DEFAULT_ENCODER
     from perception.network import state_vector
 
     count = int(samples)
@@ -100,12 +101,12 @@ def run(samples: str = str(SHIPPED_SAMPLES)) -> dict[str, float]:
             scratch = np.empty(shape, dtype=np.float16)
             with train.torch_threads(default_threads):
                 encode_s["old"] += _seconds(encode_old, chunk)
-            with train.torch_threads(train.TORCH_THREADS):
+            with train.torch_threads(default_threads):
                 encode_s["new"] += _seconds(encode_new, chunk, chunk_counts, scratch)
         features = np.empty((len(views) * len(loaded), encoder.feature_size), dtype=np.float16)
         with train.torch_threads(default_threads):  # everything cached: each reads
             load_old_s = _seconds(encode_old, files)
-        with train.torch_threads(train.TORCH_THREADS):
+        with train.torch_threads(default_threads):
             by_view = features.reshape(len(views), len(loaded), -1)
             load_new_s = _seconds(encode_new, files, counts, by_view)
     state = np.tile(
@@ -119,8 +120,8 @@ def run(samples: str = str(SHIPPED_SAMPLES)) -> dict[str, float]:
     runs = {
         "old": (old.train_decoder, default_threads),
         "old_1_thread": (old.train_decoder, 1),
-        "new": (train.train_decoder, train.TORCH_THREADS),
-        "new_2_threads": (train.train_decoder, 2),
+        "new": (train.train_decoder, default_threads),
+        "new_1_thread": (train.train_decoder, 1),
     }
     timings: dict[str, list[tuple[float, float]]] = {name: [] for name in runs}
     for _ in range(EPOCH_REPEATS):
@@ -134,7 +135,6 @@ def run(samples: str = str(SHIPPED_SAMPLES)) -> dict[str, float]:
         "samples": float(count),
         "flights": float(len(files)),
         "default_threads": float(default_threads),
-        "new_threads": float(train.TORCH_THREADS),
         "write_data_s": write_s,
         "encode_old_s": encode_s["old"],
         "encode_new_s": encode_s["new"],
@@ -146,13 +146,13 @@ def run(samples: str = str(SHIPPED_SAMPLES)) -> dict[str, float]:
         "epoch_old_s": epoch["old"],
         "epoch_old_1_thread_s": epoch["old_1_thread"],
         "epoch_new_s": epoch["new"],
-        "epoch_new_2_threads_s": epoch["new_2_threads"],
+        "epoch_new_1_thread_s": epoch["new_1_thread"],
         "epoch_ratio": epoch["old"] / epoch["new"],
-        "epoch_1_thread_ratio": epoch["old_1_thread"] / epoch["new"],
+        "epoch_1_thread_ratio": epoch["old_1_thread"] / epoch["new_1_thread"],
     }
     loads_s = {"old": load_old_s, "new": load_new_s}
-    for name in ("old", "new"):
-        training_s = scale * (setup[name] + SHIPPED_EPOCHS * epoch[name])
+    for name, epochs in (("old", SHIPPED_EPOCHS), ("new", DECODER_EPOCHS)):
+        training_s = scale * (setup[name] + epochs * epoch[name])
         encode_per_sample_s, load_per_sample_s = encode_s[name] / count, loads_s[name] / count
         figures[f"projected_from_scratch_{name}_s"] = (
             training_s + encode_per_sample_s * SHIPPED_SAMPLES

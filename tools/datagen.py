@@ -60,7 +60,7 @@ from perception.dataset import (
     write_flight,
     write_manifest,
 )
-from perception.files import DEFAULT_ENCODER, file_sha256
+from perception.files import DECODER_EPOCHS, DEFAULT_ENCODER, file_sha256
 from perception.images import COMPACT_INPUT_PX, resize
 from planning.expert import ExpertPolicy
 from sim.appearance import REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
@@ -340,7 +340,7 @@ def generate(
     out: Path,
     config: Path = DEFAULT_PROFILE,
     encoder: Path | None = None,
-    epochs: int = 40,
+    epochs: int = DECODER_EPOCHS,
     batch_episodes: int = BATCH_EPISODES,
     repaint: float = 0.0,
     on_policy_rounds: int = 0,
@@ -348,6 +348,7 @@ def generate(
     repaint_kinds: tuple[str, ...] = TRAIN_KINDS,
     network_alpha: float = 0.0,
     ray_address: str | None = None,
+    final_model: bool = True,
 ) -> dict[str, Any]:
     """Generate (or resume) the data and the per-round models; the manifest.
 
@@ -357,9 +358,11 @@ def generate(
     ``on_policy_rounds`` rounds flown by the network alone follow the ``rounds`` of the
     decay; it may grow between runs.
     With ``network`` every round is flown by that model, mixed with the expert at
-    ``network_alpha`` (0: the model alone), and none is trained. Flights run on a local
-    pool of ``workers`` processes, or on Ray at ``ray_address`` (:mod:`sim.batch`); the
-    model a round flies is shipped to the workers, and every file is written here.
+    ``network_alpha`` (0: the model alone), and none is trained. Without ``final_model``
+    no model is trained after the last round (each round's model is trained when the
+    next round needs it, so a folder extended later still gets it). Flights run on a
+    local pool of ``workers`` processes, or on Ray at ``ray_address`` (:mod:`sim.batch`);
+    the model a round flies is shipped to the workers, and every file is written here.
 
     Raises:
         ValueError: ``out`` holds data made with other settings.
@@ -405,7 +408,9 @@ def generate(
     folders = {scene: load_scene(scene).name for scene in scenes}  # names, or paths to YAML
     progress = tqdm(total=target * total_rounds * len(scenes), desc="samples", unit="sample")
     for round_index in range(total_rounds):
-        model = out / "models" / f"round_{round_index - 1}.pt" if round_index else network
+        model = network
+        if network is None and round_index:
+            model = _round_model(out, round_index - 1, encoder, epochs, seed)
         round_alpha = network_alpha if network is not None else alpha(round_index, rounds)
         counts = {
             scene: count_samples(
@@ -454,20 +459,26 @@ def generate(
                 batch += 1
         files = sorted((out / f"round_{round_index}").glob("*/*.npz"))
         summary = _round_summary(round_index, round_alpha, files)
-        if network is None:
-            model_path = out / "models" / f"round_{round_index}.pt"
-            if not model_path.exists():
-                from perception.train import train_model  # torch, only where a round trains
-
-                train_model(out, model_path, encoder, epochs, seed, colour_copies=0)
-            summary["model"] = str(model_path)
-        else:
+        if network is not None:
             summary["model"] = str(network)
+        elif final_model or round_index < total_rounds - 1:
+            summary["model"] = str(_round_model(out, round_index, encoder, epochs, seed))
         manifest["rounds"].append(summary)
         manifest["generation_s"] = round(previous_s + time.monotonic() - started_s, 1)
         write_manifest(out, manifest)
     progress.close()
     return manifest
+
+
+def _round_model(out: Path, round_index: int, encoder: Path, epochs: int, seed: int) -> Path:
+    """The model trained on rounds 0 to ``round_index`` of ``out``, trained now if missing
+    (the next round's flights are not there yet)."""
+    path = out / "models" / f"round_{round_index}.pt"
+    if not path.exists():
+        from perception.train import train_model  # torch, only where a round trains
+
+        train_model(out, path, encoder, epochs, seed, colour_copies=0)
+    return path
 
 
 def _round_summary(round_index: int, round_alpha: float, files: list[Path]) -> dict[str, Any]:
@@ -527,7 +538,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--encoder", type=Path, help="compact encoder checkpoint")
     parser.add_argument(
-        "--epochs", type=at_least(1), default=40, help="decoder epochs per retraining"
+        "--epochs", type=at_least(1), default=DECODER_EPOCHS, help="decoder epochs per retraining"
     )
     parser.add_argument(
         "--batch-episodes",
@@ -552,6 +563,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--config", type=Path, default=DEFAULT_PROFILE, help="simulated-flight profile YAML"
+    )
+    parser.add_argument(
+        "--no-final-model",
+        dest="final_model",
+        action="store_false",
+        help="train no model after the last round (for data that a later training "
+        "takes on together with other folders)",
     )
     add_ray_argument(parser)
     return parser.parse_args(argv)
@@ -593,6 +611,7 @@ def main(argv: list[str] | None = None) -> int:
             tuple(args.repaint_kinds),
             args.network_alpha,
             args.ray,
+            args.final_model,
         )
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

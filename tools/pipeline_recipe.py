@@ -131,6 +131,11 @@ class DatagenStage(Stage):
     }
     takes_ray: ClassVar[bool] = True
 
+    def out_arguments(self, folder: Path) -> list[str]:
+        """The data folder, without a model after the last round: no stage reads it (a
+        ``train`` stage trains on the folders)."""
+        return ["--out", str(folder), "--no-final-model"]
+
 
 @dataclass(frozen=True)
 class TrainStage(Stage):

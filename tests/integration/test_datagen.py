@@ -147,6 +147,24 @@ def test_on_policy_rounds_extend_a_finished_run(
     assert alpha(2, 2) == 0.0 and alpha(5, 2) == 0.0
 
 
+def test_without_a_final_model_the_last_round_trains_none_until_a_round_needs_it(
+    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path
+) -> None:
+    out, encoder, _ = generated
+    copy = tmp_path / "data"
+    shutil.copytree(out, copy)
+    (copy / "models" / "round_1.pt").unlink()
+    again = run(copy, encoder, final_model=False)
+    rounds = again["rounds"]
+    assert isinstance(rounds, list) and "model" not in rounds[1]
+    assert not (copy / "models" / "round_1.pt").exists()
+    assert (copy / "models" / "round_0.pt").exists()  # round 1 flew it
+    extended = run(copy, encoder, on_policy_rounds=1, final_model=False)
+    assert isinstance(extended["rounds"], list) and len(extended["rounds"]) == 3
+    assert (copy / "models" / "round_1.pt").exists()  # round 2 needed it
+    assert not (copy / "models" / "round_2.pt").exists()
+
+
 @pytest.mark.parametrize("network_alpha", [0.0, 0.5])
 def test_a_given_network_flies_every_round_with_the_expert_at_its_alpha_and_none_is_trained(
     generated: tuple[Path, Path, dict[str, object]], tmp_path: Path, network_alpha: float

@@ -41,7 +41,8 @@ SHIPPED_PATHS = {  # pipeline.json's run paths -> the stage outputs that stand f
     "runs/scenes-extra2/extra_*.yaml": "scenes_extra2/extra_*.yaml",
 }
 OUTPUT_FLAGS = ("--out", "--json", "--encoder-out")
-ADDED_FLAGS = {"--config", "--encoder", "--model"}  # what the shipped commands left to defaults
+# What the shipped commands left to defaults, and the last-round models they trained unread.
+ADDED_FLAGS = {"--config", "--encoder", "--model", "--no-final-model"}
 
 
 def run_pipeline(out: Path, *flags: str) -> subprocess.CompletedProcess[str]:

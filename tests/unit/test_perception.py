@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import subprocess
 import sys
 import time
@@ -41,6 +42,7 @@ from perception.normals import focal_px, normals_from_depth
 from perception.policy import LearnedPolicy
 from perception.pretrain import NormalsHead, augment, downsample_normals, normals_loss
 from perception.train import (
+    SCHEDULES,
     TrainSettings,
     cached_features,
     folded_batch_norms,
@@ -234,7 +236,8 @@ def test_validation_split_keeps_both_directions_of_an_episode_together(tmp_path:
         assert per_flight[name[:-1] + ("r" if name.endswith("f") else "f")] == held_out
 
 
-def test_decoder_training_lowers_the_loss() -> None:
+@pytest.mark.parametrize("schedule", SCHEDULES)
+def test_decoder_training_lowers_the_loss(schedule: str) -> None:
     rng = np.random.default_rng(0)
     count = 4000
     goal = rng.uniform(-3.0, 3.0, (count, 3))
@@ -242,11 +245,24 @@ def test_decoder_training_lowers_the_loss() -> None:
     targets = np.column_stack([np.tanh(goal) * 0.8, np.zeros(count)])
     features = rng.normal(size=(count, 64)).astype(np.float16)
     validation = np.arange(count) % 5 == 0
+    settings = TrainSettings(schedule=schedule)
     _, history = train_decoder(
-        features, state, targets, validation, 25, 0, DecoderConfig(hidden_size=64)
+        features, state, targets, validation, 40, 0, DecoderConfig(hidden_size=64), None, settings
     )
     assert history[-1]["val_loss"] < 0.5 * history[0]["val_loss"]
     assert history[-1]["train_loss"] < history[0]["train_loss"]
+
+
+def test_the_cosine_schedule_falls_from_the_rate_to_zero_and_the_constant_one_stays() -> None:
+    cosine = TrainSettings(learning_rate=1e-3, schedule="cosine")
+    rates = [cosine.rate_at(step, 100) for step in range(101)]
+    assert rates[0] == pytest.approx(1e-3) and rates[50] == pytest.approx(5e-4)
+    assert rates[100] == pytest.approx(0.0, abs=1e-12)
+    assert all(a > b for a, b in itertools.pairwise(rates))
+    constant = TrainSettings(learning_rate=1e-3, schedule="constant")
+    assert {constant.rate_at(step, 100) for step in range(101)} == {1e-3}
+    with pytest.raises(ValueError, match="allowed are constant, cosine"):
+        TrainSettings(schedule="linear")
 
 
 RESUMABLE_TRAINING = """
@@ -566,7 +582,9 @@ def test_train_model_writes_a_model_its_losses_and_a_feature_cache(tmp_path: Pat
     assert model.metadata["epochs_run"] == 3 and model.metadata["patience_epochs"] == 0
     losses = [float(row["val_loss"]) for row in rows]
     assert model.metadata["best_epoch"] == 1 + losses.index(min(losses))
-    assert model.metadata["batch_size"] == train.BATCH_SIZE and model.metadata["threads"] == 1
+    assert model.metadata["batch_size"] == train.BATCH_SIZE
+    assert model.metadata["schedule"] == "cosine"
+    assert model.metadata["threads"] == torch.get_num_threads()  # torch's default
     # One of the 6 episodes (its two flights of 4 samples) is held out, counted once
     # however many views of each sample the decoder sees.
     assert model.metadata["data"]["validation_samples"] == 8
@@ -588,7 +606,9 @@ def test_train_model_takes_several_data_folders(tmp_path: Path) -> None:
     threads = torch.get_num_threads()
     torch.set_num_threads(2)
     try:
-        model = train_model([first, second], tmp_path / "m.pt", encoder, epochs=2, colour_copies=0)
+        model = train_model(
+            [first, second], tmp_path / "m.pt", encoder, epochs=2, colour_copies=0, threads=1
+        )
         assert torch.get_num_threads() == 2  # trained on one thread, then given back
     finally:
         torch.set_num_threads(threads)
@@ -721,6 +741,7 @@ def test_the_mirror_averaged_policy_is_exactly_mirror_symmetric() -> None:
         (train.main, ["--data", "x", "--out", "m.pt", "--colour-copies", "-1"], "--colour-copies"),
         (train.main, ["--data", "x", "--out", "m.pt", "--patience", "-1"], "--patience"),
         (train.main, ["--data", "x", "--out", "m.pt", "--threads", "0"], "--threads"),
+        (train.main, ["--data", "x", "--out", "m.pt", "--schedule", "linear"], "--schedule"),
         (pretrain.main, ["--views", "zero"], "--views"),
         (pretrain.main, ["--repaint", "2"], "--repaint"),
     ],
