@@ -24,19 +24,22 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from functools import partial
 
 import numpy as np
+from scipy import ndimage
 
 from flight.sim_profile import SimProfile
 from planning.astar import NoPathError, astar, path_length_m
 from planning.expert import ExpertMaps, descent_path
 from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField, coarse_geodesic_distance
 from planning.occupancy import OccupancyGrid
-from sim.expert_maps import CACHE_DIR, profile_maps
-from sim.scene import Scene
+from sim.expert_maps import maps_dir, profile_maps
+from sim.scene import Scene, Vec3
+from sim.scene_content import scene_sha256
 from sim.scene_files import load_scene
 from sim.vehicle_params import load_vehicle
 
@@ -55,6 +58,7 @@ REUSE_START_PROBABILITY = 0.5
 FIELD_CACHE_STARTS = 16
 SAMPLER_VERSION = 6  # bump when sampling changes, to invalidate cached episodes
 COARSE_FACTOR = 2  # a coarse sampler's fields are marched on a grid this many times coarser
+FLOOR_CONTACT_M = 0.05  # a solid whose bottom is this low stands on the floor
 PAIR_MARGIN_M = 2.0  # a coarse sampler marches an over or under pair's field this far round it
 
 
@@ -113,8 +117,8 @@ def classify(
 def draw_episodes(
     profile: SimProfile, scenes: Sequence[str], count: int, seed: int, coarse: bool = False
 ) -> list[Episode]:
-    """``count`` episodes spread evenly over ``scenes`` (names or paths), cached on disk
-    (``coarse``: see the module's docstring)."""
+    """``count`` episodes spread evenly over ``scenes`` (names or paths), cached on disk by
+    the scene's content (``coarse``: see the module's docstring)."""
     vehicle = load_vehicle(profile.vehicle)
     settings = f"{SAMPLER_VERSION}:{vehicle.body_radius_m}:{profile.expert.min_clearance_m}"
     if coarse:
@@ -126,8 +130,8 @@ def draw_episodes(
             continue
         scene = load_scene(name)
         scene_seed = seed + 7919 * index
-        key = hashlib.sha256(f"{settings}:{scene!r}".encode()).hexdigest()[:16]
-        path = CACHE_DIR / "episodes" / f"{scene.name}-{key}-{scene_seed}-{share}.json"
+        key = hashlib.sha256(f"{settings}:{scene_sha256(scene)}".encode()).hexdigest()[:16]
+        path = maps_dir() / "episodes" / f"{scene.name}-{key}-{scene_seed}-{share}.json"
         if path.exists():
             drawn = [_episode_from_dict(row) for row in json.loads(path.read_text())]
         else:
@@ -150,24 +154,35 @@ def sample_episodes(
     """Draw ``count`` episodes in ``scene``, cycling through the categories (``coarse``:
     see the module's docstring).
 
-    A category the scene cannot offer within ``ATTEMPTS_PER_EPISODE`` proposals is
-    skipped for that episode (the next one is tried), so every episode has a category.
+    A category the scene's geometry cannot offer is never proposed (one line on stderr
+    says which and why); one it offers but that gives nothing within ``ATTEMPTS_PER_EPISODE``
+    proposals is skipped for that episode (the next one is tried), so every episode has
+    a category.
 
     Raises:
         ValueError: the scene offers no category at all.
     """
     rng = np.random.default_rng(seed)
     sampler = _Sampler(scene, maps, raw, rng, coarse)
+    if sampler.missing:
+        lacks = "; ".join(f"{c}: {why}" for c, why in sampler.missing.items())
+        print(
+            f"scene {scene.name}: no {', '.join(sampler.missing)} episodes ({lacks})",
+            file=sys.stderr,
+        )
     episodes: list[Episode] = []
     while len(episodes) < count:
         found = None
         for offset in range(len(CATEGORIES)):
             target = CATEGORIES[(len(episodes) + offset) % len(CATEGORIES)]
-            found = sampler.draw(target)
+            found = None if target in sampler.missing else sampler.draw(target)
             if found is not None:
                 break
         if found is None:
-            raise ValueError(f"scene {scene.name!r} offers no episode of any category")
+            lacks = "; ".join(f"{c}: {why}" for c, why in sampler.missing.items())
+            raise ValueError(
+                f"scene {scene.name!r} offers no episode of any category ({lacks or 'none found'})"
+            )
         category, path = found
         toward = path[min(len(path) - 1, 20)] - path[0]
         yaw = float(np.arctan2(toward[1], toward[0]) + rng.uniform(-np.pi / 4, np.pi / 4))
@@ -225,14 +240,25 @@ class _Sampler:
             in_corridor |= ((xy >= low) & (xy <= high)).all(axis=1)
         self._corridor_points = self._points[in_corridor] if in_corridor.any() else self._points
         ceiling_m = scene.interior_bounds()[1][2]
+        solids = [b.aabb() for b in scene.boxes]
+        if scene.assets:  # models' furniture is found in the voxels
+            solids += _solids_of(raw, scene.interior_bounds())
         self._floor_boxes = [
-            b
-            for b in scene.boxes
-            if b.aabb()[0][2] < 0.05 and 0.5 < b.aabb()[1][2] < ceiling_m - 0.8
+            (low, high)
+            for low, high in solids
+            if low[2] < FLOOR_CONTACT_M and 0.5 < high[2] < ceiling_m - 0.8
         ]
-        self._overhangs = [b.aabb() for b in scene.boxes if b.aabb()[0][2] > 0.4] + [
+        self._overhangs = [(low, high) for low, high in solids if low[2] > 0.4] + [
             s.primitives()[0].aabb() for s in scene.shelves
         ]
+        self.missing: dict[str, str] = {}
+        """The categories the scene cannot offer, with why."""
+        if not (scene.doorways() and len(scene.rooms) >= 2):
+            self.missing["doorway"] = "no doorway between two of its rooms (YAML walls, rooms)"
+        if not self._floor_boxes:
+            self.missing["over"] = "nothing on the floor from 0.5 m to 0.8 m below the top"
+        if not self._overhangs:
+            self.missing["under"] = "no overhang (its bottom above 0.4 m)"
 
     def draw(self, target: str) -> tuple[str, np.ndarray] | None:
         for _ in range(ATTEMPTS_PER_EPISODE):
@@ -243,11 +269,7 @@ class _Sampler:
 
     def _propose(self, target: str) -> tuple[str, np.ndarray] | None:
         if target in ("over", "under"):
-            obstacles = (
-                [b.aabb() for b in self._floor_boxes] if target == "over" else self._overhangs
-            )
-            if not obstacles:
-                return None
+            obstacles = self._floor_boxes if target == "over" else self._overhangs
             low, high = obstacles[self._rng.integers(len(obstacles))]
             z_low = 0.4 if target == "over" else low[2] + 0.05
             ceiling_m = self._scene.interior_bounds()[1][2]
@@ -367,6 +389,27 @@ def _episode_from_dict(row: dict[str, object]) -> Episode:
     fields["start_m"] = tuple(fields["start_m"])  # type: ignore[arg-type]
     fields["goal_m"] = tuple(fields["goal_m"])  # type: ignore[arg-type]
     return Episode(**fields)  # type: ignore[arg-type]
+
+
+def _solids_of(raw: OccupancyGrid, bounds: tuple[Vec3, Vec3]) -> list[tuple[Vec3, Vec3]]:
+    """The bounding boxes of the solids in ``raw`` between the floor and the ceiling of
+    the flyable ``bounds`` (connected voxels; the floor, the ceiling and whatever joins
+    them, such as walls, left out): the furniture of a scene made of models."""
+    (_, _, floor_m), (_, _, top_m) = bounds
+    heights = raw.origin_m[2] + np.arange(raw.shape[2]) * raw.resolution_m
+    between = (heights > floor_m + raw.resolution_m) & (heights < top_m - raw.resolution_m)
+    labels, _ = ndimage.label(raw.occupied & between[None, None, :])
+    solids = []
+    for found in ndimage.find_objects(labels):
+        if found is None:
+            continue
+        low = raw.index_to_world([s.start for s in found]) - raw.resolution_m / 2
+        high = raw.index_to_world([s.stop - 1 for s in found]) + raw.resolution_m / 2
+        bottom_m, tall_m = low[0, 2] - floor_m, high[0, 2] - low[0, 2]
+        if tall_m < top_m - floor_m - 4 * raw.resolution_m:  # walls reach the ceiling
+            low[0, 2] = floor_m if bottom_m < 2 * raw.resolution_m else low[0, 2]
+            solids.append((_rounded(low[0]), _rounded(high[0])))
+    return solids
 
 
 def _candidate_points(maps: ExpertMaps, scene: Scene) -> np.ndarray:

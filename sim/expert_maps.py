@@ -2,7 +2,8 @@
 
 The scene is loaded into a bare PyBullet client and voxelised from its collision
 geometry (so assets and user meshes count); the grid is cached under
-``$CF_NAV_CACHE/maps`` (default ``~/.cache/cf-nav/maps``) keyed by the scene's content.
+``$CF_NAV_CACHE/maps`` (default ``~/.cache/cf-nav/maps``) keyed by the scene's content
+(:func:`sim.scene_content.scene_sha256`: its settings and every file it depends on).
 The maps derived from it (the inflated planning grid, the obstacle distance) are kept in
 memory per scene and clearance, so the flights of one process share them.
 """
@@ -12,9 +13,11 @@ from __future__ import annotations
 import functools
 import hashlib
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
+from scipy import ndimage
 
 from flight.atomic_write import atomic_write
 from flight.cache import cache_root
@@ -24,19 +27,26 @@ from planning.fields import GoalFieldCache, ScalarField, coarse_geodesic_distanc
 from planning.occupancy import OccupancyGrid
 from sim.scene import Scene
 from sim.scene_build import build_scene
+from sim.scene_content import scene_sha256
 from sim.vehicle_params import load_vehicle
 from sim.voxelise import occupancy_from_world
 
 MAP_RESOLUTION_M = 0.05
 MAP_FORMAT = 2  # bump when the voxelisation changes, to invalidate caches
-CACHE_DIR = cache_root() / "maps"
+OPEN_CHECK_LOW_M = 0.4  # free space from this height up must be enclosed (episodes start above)
 SCENE_MAPS_KEPT = 32  # scenes whose derived maps one process keeps (16-21 MB each here)
+
+
+def maps_dir() -> Path:
+    """The maps' cache folder (read from the environment at each call, as the root)."""
+    return cache_root() / "maps"
 
 
 def obstacle_grid(scene: Scene, resolution_m: float = MAP_RESOLUTION_M) -> OccupancyGrid:
     """The scene's obstacles (floor, walls, ceiling, furniture) as voxels, from the cache."""
-    key = hashlib.sha256(f"{MAP_FORMAT}:{resolution_m}:{scene!r}".encode()).hexdigest()[:20]
-    path = CACHE_DIR / f"{scene.name}-{key}.npz"
+    key = hashlib.sha256(f"{MAP_FORMAT}:{resolution_m}:{scene_sha256(scene)}".encode()).hexdigest()
+    key = key[:20]
+    path = maps_dir() / f"{scene.name}-{key}.npz"
     if path.exists():
         with np.load(path) as data:
             return OccupancyGrid(data["origin_m"], float(data["resolution_m"]), data["occupied"])
@@ -74,9 +84,48 @@ def expert_maps(
 def _scene_maps(
     scene: Scene, inflation_m: float
 ) -> tuple[OccupancyGrid, OccupancyGrid, ScalarField]:
-    """The raw grid, the grid inflated by ``inflation_m`` and the raw obstacle distance."""
+    """The raw grid, the grid inflated by ``inflation_m`` and the raw obstacle distance.
+
+    Raises:
+        ValueError: free space at flying heights reaches the map's side (open to the void).
+    """
     raw = obstacle_grid(scene)
-    return raw, raw.inflated(inflation_m), signed_distance(raw)
+    planning = raw.inflated(inflation_m)
+    check_enclosed(scene, planning)
+    return raw, planning, signed_distance(raw)
+
+
+def check_enclosed(scene: Scene, planning: OccupancyGrid) -> None:
+    """Refuse a scene whose flyable space is open to the void: a free region of the
+    planning grid, between ``OPEN_CHECK_LOW_M`` and its top, that reaches the side of the
+    map (a missing wall, rooms or bounds drawn past the walls).
+
+    Raises:
+        ValueError: naming the scene and a free point on the map's side.
+    """
+    low, high = (np.asarray(corner) for corner in scene.interior_bounds())
+    centres = [
+        planning.origin_m[axis] + np.arange(size) * planning.resolution_m
+        for axis, size in enumerate(planning.shape)
+    ]
+    layers = (centres[2] >= OPEN_CHECK_LOW_M) & (centres[2] <= high[2] - planning.resolution_m)
+    free = ~planning.occupied & layers[None, None, :]
+    labels, _ = ndimage.label(free)
+    border = np.zeros(free.shape, dtype=bool)
+    border[[0, -1], :, :] = border[:, [0, -1], :] = True
+    open_labels = np.unique(labels[border & free])
+    within = [(c >= lo) & (c <= hi) for c, lo, hi in zip(centres, low, high, strict=True)][:2]
+    interior = within[0][:, None, None] & within[1][None, :, None]
+    reached = free & interior & np.isin(labels, open_labels)
+    if not reached.any():
+        return  # only the margin round the outside of the walls touches the side
+    exits = np.argwhere(border & np.isin(labels, np.unique(labels[reached])))
+    index = exits[np.argmin(np.abs(centres[2][exits[:, 2]] - 1.0))]  # one about 1 m up
+    x, y, z = (round(float(c[i]), 2) for c, i in zip(centres, index, strict=True))
+    raise ValueError(
+        f"scene {scene.name!r}: its free space reaches the side of its map at ({x}, {y}, {z}) m, "
+        "open to the void: close it with walls, or give bounds_m (or rooms) inside them"
+    )
 
 
 def profile_maps(profile: SimProfile, scene: Scene) -> tuple[ExpertMaps, OccupancyGrid]:

@@ -166,7 +166,7 @@ def _start_and_goal(
     yaw_rad = float(np.radians(args.yaw or 0.0))
     if args.start is not None:
         return list(args.start), list(args.goal), yaw_rad
-    if not scene.obstacles():
+    if not (scene.obstacles() or scene.assets):
         return list(DEFAULT_START_M), list(DEFAULT_GOAL_M), yaw_rad
     (episode,) = draw_episodes(profile, [args.scene], 1, args.seed)
     print(f"episode: {episode.category} from {episode.start_m} to {episode.goal_m}")

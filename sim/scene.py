@@ -160,10 +160,12 @@ def _offset(origin_xy: Vec2, local_xy: Vec2, yaw_rad: float) -> Vec2:
 
 @dataclass(frozen=True)
 class Floor:
-    """The ground plane's look (the plane itself is built with the physics world)."""
+    """The ground plane's look (the plane itself is built with the physics world); not
+    ``visible`` under a model that brings its own floor (it would show through it)."""
 
     color_rgba: Rgba = (0.55, 0.5, 0.45, 1.0)
     texture: str | None = None
+    visible: bool = True
 
     def __post_init__(self) -> None:
         _check_look(self.color_rgba, self.texture)
@@ -538,13 +540,20 @@ class Scene:
     assets: tuple[Asset, ...] = ()
     rooms: tuple[Room, ...] = ()
     geofence: Geofence | None = None
+    bounds_m: tuple[Vec3, Vec3] | None = None
 
     def __post_init__(self) -> None:
         names = [room.name for room in self.rooms]
         if len(set(names)) != len(names):
             raise ValueError(f"rooms: names must be unique, got {names}")
-        if self.ceiling is not None and not (self.rooms or self.walls):
-            raise ValueError("ceiling: needs walls or rooms to span")
+        if self.ceiling is not None and not (self.rooms or self.walls or self.bounds_m):
+            raise ValueError("ceiling: needs walls, rooms or bounds_m to span")
+        if self.bounds_m is not None and not all(
+            lo < hi for lo, hi in zip(*self.bounds_m, strict=True)
+        ):
+            raise ValueError(
+                f"bounds_m: the first corner must be below the second, got {self.bounds_m}"
+            )
 
     def elements(self) -> Iterator[tuple[str, Element]]:
         """Every solid element with its key in the file (``tables[2]``); not the ceiling."""
@@ -602,13 +611,16 @@ class Scene:
     def interior_bounds(self) -> tuple[Vec3, Vec3]:
         """The flyable box: inside the outer walls, from the floor to the ceiling.
 
-        In xy, the bounding box of the rooms, or without rooms that of the walls'
-        inner faces; the top is the ceiling's underside, or without a ceiling the
-        highest wall's top.
+        ``bounds_m`` if given (a scene of models gets it from their geometry when it is
+        loaded, :func:`sim.scene_files.load_scene`); else in xy the bounding box of the
+        rooms, or without rooms that of the walls' inner faces, and the top is the
+        ceiling's underside, or without a ceiling the highest wall's top.
 
         Raises:
-            ValueError: the scene has neither rooms nor walls (it is unbounded).
+            ValueError: the scene has neither bounds, rooms nor walls (it is unbounded).
         """
+        if self.bounds_m is not None:
+            return self.bounds_m
         if self.rooms:
             x0 = min(room.min_xy_m[0] for room in self.rooms)
             y0 = min(room.min_xy_m[1] for room in self.rooms)
@@ -625,7 +637,9 @@ class Scene:
                 max(ys) - inset_m,
             )
         else:
-            raise ValueError(f"scene {self.name!r} has neither rooms nor walls: it is unbounded")
+            raise ValueError(
+                f"scene {self.name!r} has neither bounds_m, rooms nor walls: it is unbounded"
+            )
         if self.ceiling is not None:
             top_m = self.ceiling.height_m
         else:

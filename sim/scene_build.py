@@ -7,8 +7,8 @@ import math
 import pybullet as p
 
 from sim.scene import Asset, Box, Scene, Solid, Vec3
-from sim.scene_files import resolve_file
 from sim.scene_meshes import box_mesh, cylinder_mesh
+from sim.scene_paths import resolve_file
 from sim.textures import PROCEDURAL_PREFIX, procedural_texture_file
 
 
@@ -31,8 +31,9 @@ def build_scene(client: int, scene: Scene, floor_id: int, rigid_bodies: bool = T
     """
     textures = _TextureCache(client)
     floor = scene.floor
-    p.changeVisualShape(floor_id, -1, rgbaColor=floor.color_rgba, physicsClientId=client)
-    if floor.texture is not None:
+    color = floor.color_rgba if floor.visible else (0.0, 0.0, 0.0, 0.0)
+    p.changeVisualShape(floor_id, -1, rgbaColor=color, physicsClientId=client)
+    if floor.texture is not None and floor.visible:
         texture_id = textures.id(floor.texture)
         p.changeVisualShape(floor_id, -1, textureUniqueId=texture_id, physicsClientId=client)
     groups = [element.primitives() for _, element in scene.elements()]
@@ -125,14 +126,17 @@ def _load_asset(client: int, asset: Asset, textures: _TextureCache) -> int:
         raise FileNotFoundError(f"asset file not found: {path}")
     orientation = p.getQuaternionFromEuler((0.0, 0.0, math.radians(asset.yaw_deg)))
     if path.suffix.lower() == ".urdf":
-        body_id = p.loadURDF(
-            str(path),
-            asset.position_m,
-            orientation,
-            useFixedBase=True,
-            globalScaling=asset.scale,
-            physicsClientId=client,
-        )
+        try:
+            body_id = p.loadURDF(
+                str(path),
+                asset.position_m,
+                orientation,
+                useFixedBase=True,
+                globalScaling=asset.scale,
+                physicsClientId=client,
+            )
+        except p.error as error:
+            raise ValueError(f"asset {path}: PyBullet cannot load it ({error})") from None
     else:
         scale = [asset.scale] * 3
         collision = p.createCollisionShape(

@@ -7,15 +7,14 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-import pybullet_data
 import yaml
 
 from flight.config import SUPPORTED_VERSION, ConfigError, load_config
 from sim.scene import _ELEMENT_KEYS, Asset, Scene
+from sim.scene_paths import PYBULLET_DATA_PREFIX, resolve_file
 from sim.textures import PROCEDURAL_PREFIX
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "configs" / "scenes"
-PYBULLET_DATA_PREFIX = "pybullet_data:"
 SCENE_SETS: dict[str, tuple[str, ...]] = {
     "train": ("train_0", "train_1", "train_2", "train_3"),
     "novel": ("novel_0",),
@@ -44,7 +43,8 @@ def load_scene(name_or_path: str | Path) -> Scene:
     """Load a scene by name (``configs/scenes/NAME.yaml``) or by path.
 
     Relative file paths in it (textures, assets) become absolute; every referenced
-    file must exist.
+    file must exist. A scene of models only (assets, but no ``bounds_m``, rooms or
+    walls) gets its ``bounds_m`` from their geometry (:mod:`sim.scene_geometry`).
 
     Raises:
         ConfigError: no such scene, the file is invalid or a file it names is missing.
@@ -55,15 +55,12 @@ def load_scene(name_or_path: str | Path) -> Scene:
         if not path.exists():
             known = sorted(f.stem for f in SCENES_DIR.glob("*.yaml"))
             raise ConfigError(f"unknown scene {name_or_path!r}; known: {', '.join(known)}")
-    return _resolve_files(load_config(path, Scene), path)
+    scene = _resolve_files(load_config(path, Scene), path)
+    if scene.assets and not (scene.bounds_m or scene.rooms or scene.walls):
+        from sim.scene_geometry import geometry_bounds_m  # builds it: PyBullet
 
-
-def resolve_file(spec: str, base_dir: Path | None = None) -> Path:
-    """The file a scene names: ``pybullet_data:<path>``, absolute, or relative to ``base_dir``."""
-    if spec.startswith(PYBULLET_DATA_PREFIX):
-        return Path(pybullet_data.getDataPath()) / spec[len(PYBULLET_DATA_PREFIX) :]
-    path = Path(spec).expanduser()
-    return path if path.is_absolute() or base_dir is None else base_dir / path
+        scene = dataclasses.replace(scene, bounds_m=geometry_bounds_m(scene))
+    return scene
 
 
 def _resolve_files(scene: Scene, source: Path) -> Scene:

@@ -26,6 +26,9 @@ TOUCHDOWN_SPEED_MPS = 0.5
 """In a commanded landing, meeting a surface below slower than this, down and sideways
 each, is a touchdown, not a collision (and so is staying on that body afterwards, as
 when it slides off a table's edge; a fall from there to another body is judged anew)."""
+FLOOR_SLAB_M = 0.1
+"""A model's link whose top is at most this far above the floor, and that spans half the
+floor or more, is that model's floor: not an obstacle for the clearance."""
 SUPPORT_NORMAL_Z = 0.5
 """A contact whose normal is within 60 degrees of up holds the vehicle from below."""
 
@@ -41,7 +44,7 @@ class SimWorld:
     checked after every physics step, except the touchdown of a landing (slow, on a
     surface below: the floor or a table top).
     Clearance is the distance from the vehicle's collision shape to the nearest wall or
-    box, sampled at every loop tick. With
+    box (not the floor, nor a model's own floor), sampled at every loop tick. With
     ``real_time`` the flight keeps pace with the wall clock (as on hardware); with ``gui``
     the PyBullet window opens and the flight plays in real time. :meth:`restart` begins
     another flight in the same world.
@@ -70,6 +73,7 @@ class SimWorld:
         self._obstacle_boxes_m = np.array(
             [_bounding_box_m(client, body_id) for body_id in self.obstacle_ids]
         ).reshape(-1, 2, 3)
+        self._floor_links = _floor_links(client, self.obstacle_ids, scene)
         self.textures: dict[str, int] = {}
         """Texture files loaded into the client, with their ids (see sim.appearance)."""
         try:
@@ -171,8 +175,26 @@ class SimWorld:
                 physicsClientId=self.physics.client,
             )
             for point in points:
-                nearest_m = min(nearest_m, point[8])
+                if (point[2], point[4]) not in self._floor_links:
+                    nearest_m = min(nearest_m, point[8])
         return float(nearest_m)
+
+
+def _floor_links(client: int, body_ids: Sequence[int], scene: Scene) -> set[tuple[int, int]]:
+    """The (body, link) pairs that are a model's own floor: a link no higher than
+    ``FLOOR_SLAB_M`` above the flyable floor that spans at least half its area (the
+    clearance leaves them out, as it leaves out the ground plane)."""
+    if not scene.assets:
+        return set()
+    (x0, y0, floor_m), (x1, y1, _) = scene.interior_bounds()
+    floors = set()
+    for body_id in body_ids:
+        for link in range(-1, p.getNumJoints(body_id, physicsClientId=client)):
+            low, high = p.getAABB(body_id, link, physicsClientId=client)
+            area_m2 = (high[0] - low[0]) * (high[1] - low[1])
+            if high[2] <= floor_m + FLOOR_SLAB_M and area_m2 >= 0.5 * (x1 - x0) * (y1 - y0):
+                floors.add((body_id, link))
+    return floors
 
 
 def _bounding_box_m(client: int, body_id: int) -> np.ndarray:

@@ -30,13 +30,11 @@ from pathlib import Path
 from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from perception.dataset import read_manifest
 from perception.files import SHIPPED_MODEL
-from sim.expert_maps import CACHE_DIR as MAPS_DIR
-from sim.expert_maps import profile_maps
+from sim.expert_maps import maps_dir, profile_maps
 from sim.scene_files import load_scene, scene_names
 from tools.worktree import checked_out
 
 ROOT = Path(__file__).resolve().parents[1]
-TEXTURES_DIR = MAPS_DIR.parent / "textures"
 _ROUND = ["--rounds", "1", "--network", str(SHIPPED_MODEL)]
 KINDS = {"expert": [*_ROUND, "--network-alpha", "1.0"], "network": _ROUND}
 """A round with a given network trains no model: only the flights are measured."""
@@ -128,10 +126,11 @@ def _measure(command: list[str], tree: Path, out: Path) -> tuple[int, float, flo
     """Run ``command`` in ``tree``: its samples, CPU seconds and wall seconds."""
     cache = out.with_name(out.name + "-cache")
     (cache / "maps").mkdir(parents=True)
-    for map_file in MAPS_DIR.glob("*.npz"):
+    for map_file in maps_dir().glob("*.npz"):
         (cache / "maps" / map_file.name).symlink_to(map_file)
-    if TEXTURES_DIR.is_dir():
-        (cache / "textures").symlink_to(TEXTURES_DIR)
+    textures = maps_dir().parent / "textures"
+    if textures.is_dir():
+        (cache / "textures").symlink_to(textures)
     environment = {**os.environ, "CF_NAV_CACHE": str(cache)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started_s = time.monotonic()

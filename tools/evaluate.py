@@ -29,11 +29,13 @@ from flight.config import ConfigError
 from flight.faults import Fault
 from flight.sim_profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
 from flightlog.provenance import flight_metadata
+from perception.files import file_sha256
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
 from sim.episode_runner import FlightLogRequest, run_episode, with_time_limit
 from sim.episode_sampler import Episode, draw_episodes
 from sim.policies import SIM_POLICY_NAMES, make_sim_policy
 from sim.scene import Scene
+from sim.scene_content import scene_sha256
 from sim.scene_files import load_scene, scene_names
 from tools.eval_report import format_table, summarise
 
@@ -140,6 +142,8 @@ def evaluate(
 ) -> dict[str, Any]:
     """Run (or resume) an evaluation and return its report.
 
+    A record resumes only if flown with the same policy, model, profile file and scene
+    content (:func:`sim.scene_content.scene_sha256`); the others are flown again.
     ``model`` is the learned policy's model file (default: the shipped one); with
     ``log_dir`` every episode flown is recorded there (one MCAP file each). Episodes are
     flown on a local pool of ``workers`` processes, or on Ray at ``ray_address``
@@ -149,11 +153,18 @@ def evaluate(
     episodes = draw_episodes(profile, scenes, count, seed)
     results_path.parent.mkdir(parents=True, exist_ok=True)
     wanted = {_key(dataclasses.asdict(e)) for e in episodes}
-    identity = {"policy": policy_name, "model_sha256": model_sha256(policy_name, model)}
+    identity = {
+        "policy": policy_name,
+        "model_sha256": model_sha256(policy_name, model),
+        "config_sha256": file_sha256(config),
+    }
+    scene_keys = {name: scene_sha256(load_scene(name)) for name in dict.fromkeys(scenes)}
     records = [
         r
         for r in _read_jsonl(results_path)
-        if _key(r) in wanted and all(r.get(k) == v for k, v in identity.items())
+        if _key(r) in wanted
+        and all(r.get(k) == v for k, v in identity.items())
+        and r.get("scene_sha256") == scene_keys[r["scene"]]
     ]
     done = {_key(r) for r in records}
     todo = [
@@ -180,7 +191,7 @@ def evaluate(
                 assert log_dir is not None
                 with atomic_write(log_dir / log[0]) as partial:
                     partial.write_bytes(log[1])
-            record = {**fresh_record, **identity}
+            record = {**fresh_record, **identity, "scene_sha256": scene_keys[fresh_record["scene"]]}
             sink.write(json.dumps(record) + "\n")
             sink.flush()
             records.append(record)
@@ -203,7 +214,7 @@ def model_sha256(policy_name: str, model: Path | None) -> str | None:
     """The SHA-256 of the learned policy's model file (None for other policies)."""
     if policy_name != "learned":
         return None
-    from perception.files import SHIPPED_MODEL, file_sha256
+    from perception.files import SHIPPED_MODEL
 
     path = model or SHIPPED_MODEL
     if not path.is_file():

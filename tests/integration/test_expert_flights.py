@@ -18,7 +18,7 @@ from planning.fields import geodesic_distance
 from sim.episode_sampler import CATEGORIES, Episode, classify, sample_episodes
 from sim.expert_maps import profile_maps
 from sim.scene_files import load_scene
-from tools.evaluate import fly_episode
+from tools.evaluate import evaluate, fly_episode
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = str(ROOT / "tests" / "data" / "four_cases.yaml")
@@ -143,3 +143,20 @@ def test_evaluate_writes_the_table_as_json(tmp_path: Path) -> None:
     assert rerun.returncode == 0  # resumes: every episode is already in the results file
     assert "resuming" not in completed.stderr and "resuming: 4 of 4 episodes" in rerun.stderr
     assert json.loads(out.read_text())["episodes_detail"] == report["episodes_detail"]
+
+
+def test_an_edited_scene_is_flown_again_not_resumed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("CF_NAV_CACHE", str(tmp_path / "cache"))
+    scene = tmp_path / "four_cases.yaml"
+    scene.write_text(Path(SCENE).read_text())
+    results = tmp_path / "report.episodes.jsonl"
+    evaluate("expert", [str(scene)], 2, 3, 1, results)
+    evaluate("expert", [str(scene)], 2, 3, 1, results)
+    assert "resuming: 2 of 2 episodes" in capsys.readouterr().err
+    scene.write_text(scene.read_text().replace("name: four_cases", "name: four_cases_edited"))
+    evaluate("expert", [str(scene)], 2, 3, 1, results)
+    assert "resuming" not in capsys.readouterr().err
+    keys = [json.loads(line)["scene_sha256"] for line in results.read_text().splitlines()]
+    assert len(keys) == 4 and len(set(keys)) == 2  # the old records kept, not reused

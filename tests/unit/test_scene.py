@@ -180,7 +180,7 @@ def test_closest_points_reach_every_part_of_a_multi_part_element(client: tuple[i
         ("shelves: [{center_xy_m: [0, 0], size_m: [1, 1, 1], supports: legs}]\n",
          "shelves[0].supports", "must be one of"),
         ("pillars: [{center_xy_m: [0, 0], radius_m: 0.1}]\n", "pillars[0].height_m", "missing"),
-        ("ceiling: {height_m: 2.5}\n", "<root>", "needs walls or rooms"),
+        ("ceiling: {height_m: 2.5}\n", "<root>", "needs walls, rooms or bounds_m"),
         ("rooms: [{name: a, min_xy_m: [0, 0], max_xy_m: [1, 1]},"
          " {name: a, min_xy_m: [1, 0], max_xy_m: [2, 1]}]\n", "<root>", "unique"),
         ("assets: [{path: model.stl, position_m: [0, 0, 0]}]\n", "assets[0]", ".urdf or .obj"),
