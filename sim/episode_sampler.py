@@ -38,6 +38,7 @@ from planning.expert import ExpertMaps, descent_path
 from planning.fields import UNREACHABLE_M, GoalFieldCache, ScalarField, coarse_geodesic_distance
 from planning.occupancy import OccupancyGrid
 from sim.expert_maps import maps_dir, profile_maps
+from sim.room_map import RoomMap, room_map
 from sim.scene import Scene, Vec3
 from sim.scene_content import scene_sha256
 from sim.scene_files import load_scene
@@ -56,7 +57,7 @@ GOALS_PER_START = 200  # one Fast Marching field serves this many goals
 ATTEMPTS_PER_EPISODE = 40
 REUSE_START_PROBABILITY = 0.5
 FIELD_CACHE_STARTS = 16
-SAMPLER_VERSION = 6  # bump when sampling changes, to invalidate cached episodes
+SAMPLER_VERSION = 7  # bump when sampling changes, to invalidate cached episodes
 COARSE_FACTOR = 2  # a coarse sampler's fields are marched on a grid this many times coarser
 FLOOR_CONTACT_M = 0.05  # a solid whose bottom is this low stands on the floor
 PAIR_MARGIN_M = 2.0  # a coarse sampler marches an over or under pair's field this far round it
@@ -88,17 +89,23 @@ class Episode:
 
 
 def classify(
-    raw: OccupancyGrid, planning: OccupancyGrid, scene: Scene, path: np.ndarray
+    raw: OccupancyGrid,
+    planning: OccupancyGrid,
+    scene: Scene,
+    path: np.ndarray,
+    rooms: RoomMap | None = None,
 ) -> str | None:
     """The category of a geodesic ``path`` (K, 3) from its first to its last point, or None.
 
-    ``raw`` is the obstacle grid, ``planning`` the inflated one. A path with a clear
-    straight line from start to goal has no category.
+    ``raw`` is the obstacle grid, ``planning`` the inflated one, ``rooms`` the scene's
+    (default: :func:`sim.room_map.room_map`). A path with a clear straight line from start
+    to goal has no category.
     """
     start, goal = path[0], path[-1]
     if _segment_free(planning, start, goal):
         return None
-    if scene.room_of(start) != scene.room_of(goal) and _through_doorway(scene, path):
+    rooms = rooms or room_map(scene, planning)
+    if rooms.room_of(start) != rooms.room_of(goal) and rooms.through_doorway(path):
         return "doorway"
     covered = _covered(raw, path, scene.interior_bounds()[1][2])
     if covered.any() and path[:, 2].min() < min(start[2], goal[2]) - DIP_M:
@@ -232,6 +239,7 @@ class _Sampler:
             compute=partial(coarse_geodesic_distance, factor=COARSE_FACTOR if coarse else 1),
         )
         self._fertile: dict[str, list[np.ndarray]] = {c: [] for c in CATEGORIES}
+        self._rooms = room_map(scene, maps.planning_grid)
         corridors = [room for room in scene.rooms if room.kind == "corridor"]
         in_corridor = np.zeros(len(self._points), dtype=bool)
         for corridor in corridors:
@@ -253,8 +261,8 @@ class _Sampler:
         ]
         self.missing: dict[str, str] = {}
         """The categories the scene cannot offer, with why."""
-        if not (scene.doorways() and len(scene.rooms) >= 2):
-            self.missing["doorway"] = "no doorway between two of its rooms (YAML walls, rooms)"
+        if not self._rooms.has_doorways():
+            self.missing["doorway"] = "no doorway between two of its rooms"
         if not self._floor_boxes:
             self.missing["over"] = "nothing on the floor from 0.5 m to 0.8 m below the top"
         if not self._overhangs:
@@ -287,8 +295,8 @@ class _Sampler:
             start = starts[self._rng.integers(len(starts))]
         goals = self._points[self._rng.integers(len(self._points), size=GOALS_PER_START)]
         distance = np.linalg.norm(goals - start, axis=1)
-        start_room = self._scene.room_of(start)
-        rooms = [self._scene.room_of(goal) for goal in goals]
+        start_room = self._rooms.room_of(start)
+        rooms = [self._rooms.room_of(goal) for goal in goals]
         if target == "corner":
             # Around a corner without a doorway: within a room, or along the corridors.
             near = np.array(
@@ -369,18 +377,17 @@ class _Sampler:
             )
             ends[:, 2] = self._rng.uniform(z_low, z_high, size=2)
             clearance = self._maps.obstacle_distance.sample(ends)
-            same_room = self._scene.room_of(ends[0]) == self._scene.room_of(ends[1])
+            same_room = self._rooms.room_of(ends[0]) == self._rooms.room_of(ends[1])
             inside = self._maps.planning_grid.in_bounds(ends).all()
             if same_room and inside and (clearance >= END_MARGIN_M).all():
                 return ends[0], ends[1]
         return None
 
     def _corridors(self, names: set[str | None]) -> bool:
-        kinds = {room.name: room.kind for room in self._scene.rooms}
-        return all(kinds.get(name) == "corridor" for name in names if name is not None)
+        return all(name in self._rooms.corridors for name in names if name is not None)
 
     def _labelled(self, target: str, path: np.ndarray) -> tuple[str, np.ndarray] | None:
-        category = classify(self._raw, self._maps.planning_grid, self._scene, path)
+        category = classify(self._raw, self._maps.planning_grid, self._scene, path, self._rooms)
         return (target, path) if category == target else None
 
 
@@ -454,19 +461,6 @@ def _obstacle_below(raw: OccupancyGrid, point: np.ndarray) -> bool:
     heights = np.arange(0.1, point[2] - raw.resolution_m, raw.resolution_m)
     below = point[None, :] - heights[:, None] * np.array([0.0, 0.0, 1.0])
     return bool(raw.is_occupied(below).any())
-
-
-def _through_doorway(scene: Scene, path: np.ndarray) -> bool:
-    """Whether the path crosses a wall's plane inside one of its doorways."""
-    for door in scene.doorways():
-        normal = np.asarray(door.normal_xy)
-        along = np.array([-normal[1], normal[0]])
-        offset = path[:, :2] - np.asarray(door.center_xy_m)
-        side = offset @ normal
-        crossing = np.flatnonzero(np.sign(side[:-1]) * np.sign(side[1:]) < 0)
-        if crossing.size and (np.abs(offset[crossing] @ along) <= door.width_m / 2).any():
-            return True
-    return False
 
 
 def _turn_deg(path: np.ndarray) -> float:

@@ -1,6 +1,7 @@
 """A user's lab brought in as models (configs/scenes/README.md, "Bringing a lab in"): its
 flyable box from the geometry, caches keyed by file contents, a refusal when it is open,
-the episodes its geometry offers, its own floor kept out of the clearance and the render."""
+its rooms and the episodes its geometry offers, its own floor kept out of the clearance
+and the render."""
 
 from __future__ import annotations
 
@@ -14,8 +15,10 @@ import pytest
 
 from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from flight.types import Pose
+from planning.occupancy import OccupancyGrid
 from sim import expert_maps
 from sim.episode_sampler import draw_episodes
+from sim.room_map import FoundRooms
 from sim.scene_content import scene_dependencies, scene_sha256
 from sim.scene_files import load_scene
 from sim.world import SimWorld
@@ -100,11 +103,41 @@ def test_the_sampler_draws_what_the_geometry_offers_and_says_what_it_cannot(
 ) -> None:
     profile = load_sim_profile(DEFAULT_PROFILE)
     episodes = draw_episodes(profile, [str(lab)], 8, 0)
-    categories = {episode.category for episode in episodes}
-    assert "over" in categories  # over the crate or the bench, found in the voxels
-    assert categories <= {"corner", "over"}
-    said = capsys.readouterr().err
-    assert "scene two_room_lab: no doorway, under episodes" in said
+    # Over the crate or the bench, found in the voxels; through the door of the partition,
+    # between the two rooms found in the free space.
+    assert {episode.category for episode in episodes} == {"corner", "over", "doorway"}
+    through = [e for e in episodes if e.category == "doorway"]
+    assert all((e.start_m[0] - 3.0) * (e.goal_m[0] - 3.0) < 0 for e in through)
+    assert "scene two_room_lab: no under episodes" in capsys.readouterr().err
+
+
+def room_grid(partition_top_m: float) -> OccupancyGrid:
+    """Planning voxels of a 6 m x 4 m floor split at x = 3 m by a partition (up to
+    ``partition_top_m``) with a 0.6 m gap at y = 1.7-2.3 m; outer walls all round."""
+    resolution = 0.05
+    shape = (121, 81, 50)
+    occupied = np.zeros(shape, dtype=bool)
+    occupied[[0, -1], :, :] = occupied[:, [0, -1], :] = True
+    door = slice(round(1.7 / resolution), round(2.3 / resolution))
+    top = round(partition_top_m / resolution)
+    occupied[60, :, :top] = True
+    occupied[60, door, :top] = False
+    return OccupancyGrid(np.zeros(3), resolution, occupied)
+
+
+def test_rooms_are_found_where_a_narrow_passage_parts_the_free_space() -> None:
+    rooms = FoundRooms(room_grid(2.4))
+    assert len(rooms.names) == 2 and rooms.has_doorways()
+    west, east = rooms.room_of((1.0, 1.0, 1.0)), rooms.room_of((5.0, 3.0, 1.0))
+    assert west != east and None not in (west, east)
+    line = np.linspace((1.0, 2.0, 1.0), (5.0, 2.0, 1.0), 80)  # through the gap
+    assert rooms.through_doorway(line)
+    assert not rooms.through_doorway(np.linspace((1.0, 1.0, 1.0), (2.0, 3.0, 1.0), 20))
+
+
+def test_over_a_low_partition_is_one_room_and_no_doorway() -> None:
+    rooms = FoundRooms(room_grid(0.4))  # below the flying band: the floor plan is one room
+    assert len(rooms.names) == 1 and not rooms.has_doorways()
 
 
 def test_the_clearance_leaves_the_models_floor_out(lab: Path) -> None:
