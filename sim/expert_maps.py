@@ -124,7 +124,8 @@ def check_enclosed(scene: Scene, planning: OccupancyGrid) -> None:
     x, y, z = (round(float(c[i]), 2) for c, i in zip(centres, index, strict=True))
     raise ValueError(
         f"scene {scene.name!r}: its free space reaches the side of its map at ({x}, {y}, {z}) m, "
-        "open to the void: close it with walls, or give bounds_m (or rooms) inside them"
+        "open to the void: a wall is missing, or its rooms or bounds_m stop short of the "
+        "walls (bounds_m to their outer faces takes them in)"
     )
 
 

@@ -24,7 +24,7 @@ apart from the evaluation's; its coarse fields and descent paths, which are chea
 each is flown both ways, start to goal and back; a
 flight ends at the goal, at a collision or at its time limit. The on-disk layout is in
 ``perception.dataset``; an interrupted run resumes when started again with the same
-arguments (finished flights are kept, the rest are flown again).
+arguments and scene contents (finished flights are kept, the rest are flown again).
 """
 
 from __future__ import annotations
@@ -70,6 +70,7 @@ from sim.episode_runner import with_time_limit
 from sim.episode_sampler import COARSE_FACTOR, Episode, draw_episodes
 from sim.policies import make_sim_policy
 from sim.scene import Scene
+from sim.scene_content import scene_sha256
 from sim.scene_files import load_scene, scene_names
 from sim.world import StartBlockedError, WorldPool
 
@@ -380,6 +381,7 @@ def generate(
         "batch_episodes": batch_episodes,
         "repaint": repaint,
     }
+    settings["scenes_sha256"] = {name: scene_sha256(load_scene(name)) for name in scenes}
     if repaint_kinds != TRAIN_KINDS:  # only then: folders made before the flag still resume
         settings["repaint_kinds"] = list(repaint_kinds)
     if network is not None:

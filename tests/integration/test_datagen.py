@@ -165,6 +165,19 @@ def test_without_a_final_model_the_last_round_trains_none_until_a_round_needs_it
     assert not (copy / "models" / "round_2.pt").exists()
 
 
+def test_a_folder_made_in_a_scene_since_edited_does_not_resume(tmp_path: Path) -> None:
+    scene = tmp_path / "four_cases.yaml"
+    scene.write_text(Path(SCENE).read_text())
+    out, encoder = tmp_path / "data", tmp_path / "encoder.pt"
+    torch.save({"encoder": CompactEncoder().state_dict()}, encoder)
+    run(out, encoder, scenes=[str(scene)], rounds=1, final_model=False)
+    settings = read_manifest(out)["settings"]
+    assert list(settings["scenes_sha256"]) == [str(scene)]
+    scene.write_text(scene.read_text().replace("name: four_cases", "name: four_cases_2"))
+    with pytest.raises(ValueError, match="other settings"):
+        run(out, encoder, scenes=[str(scene)], rounds=1, final_model=False)
+
+
 @pytest.mark.parametrize("network_alpha", [0.0, 0.5])
 def test_a_given_network_flies_every_round_with_the_expert_at_its_alpha_and_none_is_trained(
     generated: tuple[Path, Path, dict[str, object]], tmp_path: Path, network_alpha: float
