@@ -1,17 +1,24 @@
 """Faults to inject: ``KIND[:key=value,...]``, e.g. ``mocap-dropout:at=5,ms=500``.
 
-The in-process sim (``sim.fly --fault``) and the ``sim.sitl`` stand-ins take the same
-specs; the perception worker (``flight.perception_worker --fault``) takes the policy
-faults. Every fault takes ``at`` (seconds of simulated time from the start; a fault
-injected while running starts at once) and ``ms`` (how long it lasts; without it, until
-the end). The other keys are the kind's own.
+One specification and one behaviour per kind, for the three injectors: the in-process
+sim (``sim.fly --fault``), the ``sim.sitl`` stand-ins (``--fault``, or at run time on
+the control socket) and the perception worker (``flight.perception_worker --fault``,
+the policy faults). Every fault takes ``at`` and ``ms`` (how long it lasts; without it,
+until the end). ``at`` counts seconds from the start of the navigation, the first
+waypoint asked for: in process the flight's start, in ``sim.sitl`` the first setpoint
+or trajectory the vehicle gets after its take-off, in the worker its first waypoint
+request. A fault injected at run time starts ``at`` seconds after it is injected (at
+once by default). The other keys are the kind's own.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
+POLICY_STALL_S = 2.0
+"""How late a ``policy-timeout`` answer comes (longer than the loop's decision timeout and
+the remote policy's, so the decision is given up)."""
 FAULTS: dict[str, tuple[str, dict[str, float | str | None], str]] = {
     "mocap-dropout": (
         "mocap",
@@ -33,7 +40,11 @@ FAULTS: dict[str, tuple[str, dict[str, float | str | None], str]] = {
     "link-loss": ("radio", {}, "no packet gets through either way"),
     "battery-low": ("vehicle", {"volts": 0.5}, "the battery voltage drops by volts"),
     "policy-nan": ("policy", {}, "the network answers a non-finite waypoint"),
-    "policy-timeout": ("policy", {}, "the network does not answer"),
+    "policy-timeout": (
+        "policy",
+        {},
+        f"the network answers {POLICY_STALL_S:g} s late, after any decision timeout",
+    ),
 }
 """Kind: (which part applies it, its own keys with defaults, what it does)."""
 IN_PROCESS_FAULTS = (
@@ -94,8 +105,9 @@ class Fault:
         )
 
 
-def parse_fault(spec: str, now_s: float | None = None) -> Fault:
-    """Parse ``KIND[:key=value,...]``; ``now_s`` is the start when ``at`` is not given.
+def parse_fault(spec: str, now_s: float = 0.0) -> Fault:
+    """Parse ``KIND[:key=value,...]``; its ``at`` counts from ``now_s`` (a fault injected
+    at run time), by default from the navigation's start.
 
     Raises:
         FaultError: unknown kind or key, or a value that is not allowed.
@@ -105,7 +117,7 @@ def parse_fault(spec: str, now_s: float | None = None) -> Fault:
         raise FaultError(f"unknown fault {kind!r} (allowed: {', '.join(FAULTS)})")
     _, defaults, _ = FAULTS[kind]
     values: dict[str, float | str | None] = dict(defaults)
-    at_s, duration_s = (0.0 if now_s is None else now_s), None
+    at_s, duration_s = now_s, None
     for item in filter(None, rest.split(",")):
         key, equals, text = item.partition("=")
         if not equals:
@@ -127,7 +139,7 @@ def parse_fault(spec: str, now_s: float | None = None) -> Fault:
         if key in ("at", "ms", "percent", "volts") and number < 0.0:
             raise FaultError(f"fault {kind}: {key} must not be negative, got {text!r}")
         if key == "at":
-            at_s = number
+            at_s = now_s + number
         elif key == "ms":
             duration_s = number / 1000.0
         else:
@@ -147,18 +159,29 @@ def describe_faults() -> str:
 
 
 class FaultSchedule:
-    """The faults a stand-in applies; new ones may arrive from another thread."""
+    """The faults a stand-in applies, on its simulated clock; new ones may arrive from
+    another thread.
 
-    def __init__(self, faults: list[Fault] | None = None) -> None:
-        self._faults = list(faults or [])
+    The faults it is made with count their ``at`` from the navigation's start and wait
+    for it (:meth:`start`); those :meth:`add` ed are on the clock already.
+    """
+
+    def __init__(self, scheduled: list[Fault] | None = None) -> None:
+        self._waiting = list(scheduled or [])
+        self._faults: list[Fault] = []
+
+    def start(self, navigation_s: float) -> None:
+        """The navigation started at ``navigation_s``: the scheduled faults count from it."""
+        started = [replace(f, at_s=navigation_s + f.at_s) for f in self._waiting]
+        self._waiting, self._faults = [], [*self._faults, *started]
 
     def add(self, fault: Fault) -> None:
-        """Schedule one more fault."""
+        """Schedule one more fault (its ``at`` on the clock)."""
         self._faults = [*self._faults, fault]
 
     def clear(self) -> None:
-        """Drop every fault."""
-        self._faults = []
+        """Drop every fault, those waiting for the navigation included."""
+        self._waiting, self._faults = [], []
 
     def active(self, kind: str, now_s: float) -> Fault | None:
         """The latest-scheduled fault of ``kind`` that is on at ``now_s``, if any."""

@@ -29,12 +29,11 @@ from zmq.utils.monitor import recv_monitor_message
 
 from flight.child_process import first_line
 from flight.cli import ArgumentParser
-from flight.faults import Fault, FaultError, parse_fault
+from flight.faults import POLICY_STALL_S, Fault, FaultError, parse_fault
 from flight.types import Observation, Waypoint
 from flight.worker_keys import KeysError, client_keys, is_loopback, make_keys, server_keys
 
 READY = "perception worker ready:"
-STALL_S = 2.0  # how late a policy-timeout fault answers
 START_TIMEOUT_S = 120.0
 TORCH_THREADS = 1
 """One decision on one thread: 4 to 13 ms, where torch's default threads took 4 to 300 ms
@@ -150,7 +149,7 @@ class _Answers:
             self._first_request_s = started
         since_s = started - self._first_request_s
         if self._faulty("policy-timeout", since_s):
-            time.sleep(STALL_S)
+            time.sleep(POLICY_STALL_S)
         rgb = np.frombuffer(frames[1], np.uint8).reshape(header["shape"])
         waypoint = self._policy.waypoint(
             rgb,

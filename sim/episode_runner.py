@@ -19,6 +19,7 @@ from sim.fault_injection import (
     FaultyPoseSource,
     FaultyVehicle,
     InjectedFaults,
+    LateDecider,
     SimProbes,
 )
 from sim.scene import Scene
@@ -142,6 +143,7 @@ def run_episode(
                 probes=probes,
                 events=events,
                 plan_sink=vehicle.fly_plan if profile.trajectory == "upload" else None,
+                decider=LateDecider(injected, world.clock.now_s) if faults else None,
             )
             result = loop.fly_to(goal_m)
             outcome = _outcome(result, world, policy, scene, wall_start_s)

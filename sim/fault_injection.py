@@ -4,8 +4,9 @@
 - ``mocap-jump``: the mocap pose is offset by ``dx, dy, dz``.
 - ``camera-freeze``: the camera gives the frame it had when the fault began.
 - ``policy-nan``: the policy's waypoint is NaN.
-- ``policy-timeout``: the policy does not answer (in simulated time a decision cannot
-  run late, so it fails as a timed-out request does).
+- ``policy-timeout``: the policy's answer comes ``POLICY_STALL_S`` of simulated time
+  late (:class:`LateDecider`), so the loop gives the decision up at its timeout, as a
+  flight does when the perception worker answers late.
 - ``battery-low``: the battery reads ``volts`` lower.
 - ``link-loss``: nothing sent reaches the vehicle and its state is not heard; the
   simulated firmware's watchdogs act on the missing setpoints.
@@ -17,15 +18,19 @@ monitor sees, not how the vehicle flies (``sim.sitl`` has the onboard estimator)
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, Future
+from typing import TypeVar
 
 import numpy as np
 
 from flight.events import EventLog
-from flight.faults import IN_PROCESS_FAULTS, Fault, FaultError
+from flight.faults import IN_PROCESS_FAULTS, POLICY_STALL_S, Fault, FaultError
 from flight.interfaces import Camera, LinkError, Policy, Telemetry
 from flight.types import Frame, FullStateSetpoint, Observation, Pose, VehicleState, Waypoint
 from planning.polynomial import PiecewisePolynomial
 from sim.backends import SimPoseSource, SimVehicle
+
+T = TypeVar("T")
 
 
 class InjectedFaults:
@@ -108,7 +113,7 @@ class FaultyCamera:
 
 
 class FaultyPolicy:
-    """The policy with ``policy-nan`` and ``policy-timeout``."""
+    """The policy with ``policy-nan``."""
 
     def __init__(self, policy: Policy, faults: InjectedFaults) -> None:
         self._policy = policy
@@ -118,12 +123,43 @@ class FaultyPolicy:
 
     def propose(self, observation: Observation) -> Waypoint:
         """The policy's waypoint, unless a fault is on."""
-        if self._faults.active("policy-timeout") is not None:
-            raise TimeoutError("the policy did not answer in time")
         waypoint = self._policy.propose(observation)
         if self._faults.active("policy-nan") is not None:
             return Waypoint(np.full(3, np.nan), float("nan"))
         return waypoint
+
+
+class LateDecider(Executor):
+    """The loop's decider in simulated time: each decision is taken when asked for and
+    handed over at once, or ``POLICY_STALL_S`` later while ``policy-timeout`` is on (the
+    loop sees it pending until then, and gives it up at its decision timeout)."""
+
+    def __init__(self, faults: InjectedFaults, now_s: Callable[[], float]) -> None:
+        self._faults = faults
+        self._now_s = now_s
+
+    def submit(self, fn: Callable[..., T], /, *args: object, **kwargs: object) -> Future[T]:
+        """Run ``fn`` now; its result is ready at once, or late under the fault."""
+        late = self._faults.active("policy-timeout") is not None
+        future: Future[T] = _ReadyAt(self._now_s, self._now_s() + (POLICY_STALL_S if late else 0.0))
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as error:  # the decision's failure is the loop's to handle
+            future.set_exception(error)
+        return future
+
+
+class _ReadyAt(Future[T]):
+    """A finished future that reports itself done only from ``ready_s`` on the clock."""
+
+    def __init__(self, now_s: Callable[[], float], ready_s: float) -> None:
+        super().__init__()
+        self._now_s = now_s
+        self._ready_s = ready_s
+
+    def done(self) -> bool:
+        """Finished, and its time has come."""
+        return super().done() and self._now_s() >= self._ready_s
 
 
 class FaultyVehicle:

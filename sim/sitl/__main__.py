@@ -117,7 +117,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         action="append",
         default=[],
         metavar="SPEC",
-        help="inject a fault, KIND[:key=value,...] (flight.faults; repeatable)",
+        help="inject a fault, KIND[:key=value,...] (flight.faults; repeatable); its at counts "
+        "from the first setpoint or plan after the take-off",
     )
     return parser.parse_args(argv)
 

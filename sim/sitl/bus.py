@@ -1,7 +1,8 @@
 """The stand-ins' own bus (ZeroMQ on loopback): the simulator's truth, faults, control.
 
-The simulator process publishes the vehicle's true state (topic ``truth``) and the
-faults and settings for the other stand-ins (``fault``, ``camera``); it answers
+The simulator process publishes the vehicle's true state (topic ``truth``), the faults
+and settings for the other stand-ins (``fault``, ``camera``) and when the navigation
+began (``navigation``: the faults given at start-up count from it); it answers
 requests on a REP socket (:class:`ControlClient`): ``status``, ``link-stats`` (the
 setpoint stream and the mocap forwarding as they arrived), ``fault``,
 ``camera-format``, ``reboot``, ``reset`` (back on the floor at the start, rebooted,
@@ -22,7 +23,7 @@ import zmq
 
 from flight.faults import Fault, FaultSchedule
 
-TRUTH, FAULT, CAMERA = b"truth", b"fault", b"camera"
+TRUTH, FAULT, CAMERA, NAVIGATION = b"truth", b"fault", b"camera", b"navigation"
 _TRUTH_FORMAT = "<13d"
 
 
@@ -67,13 +68,16 @@ def drain(
     socket: zmq.Socket[Any], target: str, faults: FaultSchedule
 ) -> Iterator[tuple[bytes, bytes]]:
     """Every message waiting on a bus subscriber, without blocking. Faults for ``target``
-    (``mocap``, ``camera``) go into ``faults`` (``{"clear": true}`` empties it); the other
-    messages are yielded as (topic, body)."""
+    (``mocap``, ``camera``) go into ``faults`` (``{"clear": true}`` empties it), and the
+    navigation's start starts their clock; the other messages are yielded as (topic, body)."""
     while True:
         try:
             topic, body = socket.recv_multipart(zmq.NOBLOCK)
         except zmq.Again:
             return
+        if topic == NAVIGATION:
+            faults.start(float(json.loads(body)["started_s"]))
+            continue
         if topic != FAULT:
             yield topic, body
             continue

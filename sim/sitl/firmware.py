@@ -90,6 +90,9 @@ class SimFirmware:
         self.ext_pose: tuple[np.ndarray, np.ndarray | None] | None = None
         self.target: FullStateSetpoint | Setpoint | None = None
         self._trajectories: dict[int, tuple[int, int]] = {}
+        self.navigation_started_s: float | None = None
+        """When the navigation began: the first setpoint or plan after a take-off."""
+        self._taken_off = False
         self._estop_deadline_s: float | None = None
         self._last_motors_s = -math.inf
         self._tilted_since_s: float | None = None
@@ -221,6 +224,7 @@ class SimFirmware:
         self.crashed = False
         self._estop_deadline_s = None
         self._trajectories.clear()
+        self.navigation_started_s, self._taken_off = None, False
         self._reset_estimator()
 
     def _supervise(self, now_s: float, truth: VehicleState) -> None:
@@ -266,6 +270,7 @@ class SimFirmware:
         firmware's form (:mod:`sim.stabilizer.setpoint`)."""
         if self.can_fly:
             self.commander.set_setpoint(setpoint, now_s)
+            self._navigating(now_s)
 
     def stop(self, now_s: float) -> None:
         """The stop setpoint: motors off."""
@@ -279,6 +284,10 @@ class SimFirmware:
 
     def go_to(self, target: np.ndarray, relative: bool, duration_s: float, now_s: float) -> None:
         """Fly to ``[x, y, z, yaw]`` (relative: from where the plan is now)."""
+        self._go_to(target, relative, duration_s, now_s)
+        self._navigating(now_s)
+
+    def _go_to(self, target: np.ndarray, relative: bool, duration_s: float, now_s: float) -> None:
         if not self.can_fly:
             return
         start = self.commander.high_level_start(now_s, self._estimate)
@@ -295,7 +304,8 @@ class SimFirmware:
         """Climb to ``height_m`` (absolute) keeping x and y; ``yaw_rad`` None keeps the yaw."""
         start = self.commander.high_level_start(now_s, self._estimate)
         yaw = start.yaw_rad if yaw_rad is None else yaw_rad
-        self.go_to(np.array([*start.position_m[:2], height_m, yaw]), False, duration_s, now_s)
+        self._go_to(np.array([*start.position_m[:2], height_m, yaw]), False, duration_s, now_s)
+        self._taken_off = self._taken_off or self.can_fly
 
     def land(self, height_m: float, yaw_rad: float | None, duration_s: float, now_s: float) -> None:
         """Descend to ``height_m`` and stop the motors there."""
@@ -350,6 +360,13 @@ class SimFirmware:
             start = self.commander.high_level_start(now_s, self._estimate)
             plan = relative_plan(plan, start, relative_yaw and not reverse)
         self.commander.fly_plan(plan, now_s)
+        self._navigating(now_s)
+
+    def _navigating(self, now_s: float) -> None:
+        """A setpoint or plan arrived: the navigation starts, if this is the first since
+        a take-off."""
+        if self._taken_off and self.navigation_started_s is None:
+            self.navigation_started_s = now_s
 
     def write_memory(self, address: int, data: bytes) -> int:
         """Write the trajectory memory; the status (0: done)."""

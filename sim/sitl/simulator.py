@@ -27,7 +27,7 @@ from sim.physics import Physics
 from sim.scene import Scene
 from sim.scene_build import build_scene
 from sim.sitl.battery import Battery
-from sim.sitl.bus import CAMERA, FAULT, TRUTH, Truth
+from sim.sitl.bus import CAMERA, FAULT, NAVIGATION, TRUTH, Truth
 from sim.sitl.firmware import SimFirmware
 from sim.sitl.radio import RadioLink
 from sim.vehicle_params import load_vehicle
@@ -81,6 +81,7 @@ class SitlWorld:
         rng = np.random.default_rng(seed)
         self.firmware = SimFirmware(self.physics, rng, require_arming)
         self.faults = faults
+        self._navigation_s: float | None = None  # when the faults' clock started
         self.collided = False
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -196,6 +197,7 @@ class SitlWorld:
                 self.collided = False
                 self.radio.clear_stats()
             self.faults.clear()
+            self._navigation_s = None
             self._outbox.put((FAULT, json.dumps({"clear": True}).encode()))
             return {"reset": True}
         if command == "link-stats":
@@ -256,11 +258,21 @@ class SitlWorld:
                 if not self.collided and self.physics.contact_body_ids() & self._obstacles:
                     self.collided = True
                 truth = self._truth() if steps % publish_every == 0 else None
+                started_s = self.firmware.navigation_started_s
+                if started_s is not None and self._navigation_s is None:
+                    self._start_faults(started_s)
             steps += 1
             if truth is not None:
                 self._publisher.send_multipart([TRUTH, truth.pack()])
             while not self._outbox.empty():
                 self._publisher.send_multipart(list(self._outbox.get()))
+
+    def _start_faults(self, navigation_s: float) -> None:
+        """The navigation began: the faults given at start-up count from it, here and in
+        the other stand-ins."""
+        self._navigation_s = navigation_s
+        self.faults.start(navigation_s)
+        self._outbox.put((NAVIGATION, json.dumps({"started_s": navigation_s}).encode()))
 
     def _truth(self) -> Truth:
         state = self.physics.state()

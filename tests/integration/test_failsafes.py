@@ -71,6 +71,25 @@ def test_a_hold_without_a_landing_time_ends_holding() -> None:
     assert float(abs(result.track[-1, 1:] - result.track[-60, 1:]).max()) < 0.05  # hovering
 
 
+def test_a_late_answer_in_process_is_given_up_at_the_loops_decision_timeout() -> None:
+    profile = load_sim_profile()
+    scene = load_scene("room")
+    policy = make_sim_policy("direct", profile, scene, 0)
+    from flight.faults import parse_fault
+
+    outcome, _ = run_episode(
+        profile, scene, (0, 0, 1), (3, 2, 1), policy, faults=[parse_fault("policy-timeout:at=1")]
+    )
+    times = {}
+    for event in outcome.events:
+        times.setdefault(event["kind"], event["t_s"])
+    assert "decision-failed" not in times  # the answer is late, not an error
+    timeout_s = profile.failsafe.perception.after_s
+    late_s = times["decision-timeout"] - times["fault"]
+    assert timeout_s <= late_s <= timeout_s + profile.navigation.replan_period_s + 0.05
+    assert outcome.outcome == "landed" and not outcome.collided
+
+
 # A doorway episode of the held-out scene: the expert flies 1 m/s at the fault.
 LOST_FOR_GOOD = ["--scene", "novel_0", "--policy", "expert", "--fault", "link-loss:at=3"]
 

@@ -12,8 +12,8 @@ from cflib.crazyflie.log import LogTocElement
 from cflib.crazyflie.param import ParamTocElement
 from cflib.utils.encoding import compress_quaternion as cflib_compress
 
-from flight.faults import FaultError, parse_fault
-from flight.types import FlatState, VehicleState
+from flight.faults import FaultError, FaultSchedule, parse_fault
+from flight.types import FlatState, FullStateSetpoint, VehicleState
 from planning.polynomial import Piece, PiecewisePolynomial
 from sim.physics import Physics
 from sim.sitl.battery import Battery
@@ -78,6 +78,7 @@ def test_fault_specs_parse_with_defaults_and_name_what_is_wrong() -> None:
     assert fault.active(2.2) and not fault.active(1.9) and not fault.active(2.5)
     assert parse_fault("radio-loss", now_s=7.0).values["percent"] == 20.0
     assert parse_fault("link-loss", now_s=7.0).active(1e6)
+    assert parse_fault("camera-freeze:at=2", now_s=7.0).at_s == 9.0  # at run time: from now
     for spec, message in [
         ("mocap-dropout:mode=dark", "mode must be one of"),
         ("mocap-jump:dq=1", "unknown key 'dq'"),
@@ -87,6 +88,36 @@ def test_fault_specs_parse_with_defaults_and_name_what_is_wrong() -> None:
     ]:
         with pytest.raises(FaultError, match=message):
             parse_fault(spec)
+
+
+def test_scheduled_faults_wait_for_the_navigation_and_count_from_its_start() -> None:
+    schedule = FaultSchedule([parse_fault("mocap-jump:at=2,ms=1000")])
+    assert schedule.active("mocap-jump", 2.5) is None  # the navigation has not started
+    schedule.add(parse_fault("battery-low", now_s=1.0))  # injected at run time: at once
+    assert schedule.active("battery-low", 1.0) is not None
+    schedule.start(10.0)
+    assert schedule.active("mocap-jump", 11.9) is None
+    assert schedule.active("mocap-jump", 12.5) is not None
+    assert schedule.active("mocap-jump", 13.1) is None
+    schedule = FaultSchedule([parse_fault("mocap-jump")])
+    schedule.clear()
+    schedule.start(0.0)
+    assert schedule.active("mocap-jump", 1.0) is None  # cleared before it started
+
+
+def test_the_firmware_marks_the_navigation_at_its_first_setpoint_after_a_take_off() -> None:
+    with Physics(load_vehicle("cf21"), 500.0) as physics:
+        firmware = SimFirmware(physics, np.random.default_rng(0), require_arming=False)
+        hover = FullStateSetpoint.hover(np.array([0.0, 0.0, 1.0]), 0.0)
+        firmware.stream(hover, 1.0)
+        assert firmware.navigation_started_s is None  # no take-off yet
+        firmware.takeoff(1.0, None, 2.0, 2.0)
+        assert firmware.navigation_started_s is None  # the take-off's own plan is not it
+        firmware.stream(hover, 4.5)
+        firmware.stream(hover, 4.6)
+        assert firmware.navigation_started_s == 4.5
+        firmware.reboot()
+        assert firmware.navigation_started_s is None
 
 
 def state_at(position: list[float]) -> VehicleState:
