@@ -27,8 +27,9 @@ from tools.fault_table import (
     spec_at,
 )
 
-# A doorway episode of the training scenes that the shipped model flies for over 4 s.
-EPISODE = ["--scene", "train_1", "--seed", "1"]
+# A doorway episode of the training scenes, flown by the expert (not the shipped weights,
+# which a retraining changes) for several seconds after the fault at FAULT_AT_S.
+EPISODE = ["--scene", "train_1", "--seed", "1", "--policy", "expert"]
 
 
 @pytest.mark.parametrize("kind", [kind for kind in TABLE_FAULTS if kind not in PERMANENT_FAULTS])
@@ -49,7 +50,7 @@ def test_each_fault_lands_inside_the_fence_and_the_log_keeps_it(kind: str, tmp_p
 
 def test_a_flight_without_faults_reports_its_fence_and_events(tmp_path: Path) -> None:
     out = tmp_path / "out.json"
-    assert fly.main([*EPISODE, "--policy", "expert", "--json", str(out)]) == 0
+    assert fly.main([*EPISODE, "--json", str(out)]) == 0
     record = json.loads(out.read_text())
     assert record["inside_fence"] and record["outcome"] == "reached"
     assert [event["kind"] for event in record["events"]][:2] == ["navigate", "reached"]
