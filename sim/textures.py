@@ -180,6 +180,63 @@ def _plaid(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
     return _blend(weight, a, b)
 
 
+def _concrete(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    """Cast concrete: mottled grey in formwork panels with dark joints and tie holes."""
+    a, b = _pick(rng, palette, 2)
+    image = _blend(_periodic_noise(rng, int(rng.integers(3, 7))), a, b)
+    image *= (0.88 + 0.12 * _periodic_noise(rng, 64))[..., None]
+    rows, cols = _grid(int(rng.choice([1, 2])))
+    joint = ((rows % 1.0) < 0.012) | ((cols % 1.0) < 0.012)
+    holes = int(rng.choice([2, 3]))
+    hole_rows, hole_cols = (rows * holes) % 1.0 - 0.5, (cols * holes) % 1.0 - 0.5
+    tie = np.hypot(hole_rows, hole_cols) < 0.02 * holes
+    image[joint] *= 0.7
+    image[tie] *= 0.45
+    return image
+
+
+def _carpet(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    """Loop-pile carpet: a repeating diamond motif under fine fibres."""
+    ground, motif = _pick(rng, palette, 2)
+    rows, cols = _grid(int(rng.choice([4, 8, 16])))
+    diamond = np.abs(rows % 1.0 - 0.5) + np.abs(cols % 1.0 - 0.5)
+    weight = (diamond < rng.uniform(0.2, 0.4)).astype(float)
+    fibres = 0.75 + 0.25 * _periodic_noise(rng, 128)
+    return _blend(weight, motif, ground) * fibres[..., None]
+
+
+def _plaster(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    """Hand-trowelled plaster: soft clouds of two tones crossed by faint strokes."""
+    a, b = _pick(rng, palette, 2)
+    clouds = _periodic_noise(rng, int(rng.integers(2, 5)))
+    strokes = _periodic_noise(rng, int(rng.integers(16, 28)))
+    image = _blend(np.clip(clouds + 0.3 * (strokes - 0.5), 0.0, 1.0), a, b)
+    return image * (0.93 + 0.07 * _periodic_noise(rng, 80))[..., None]
+
+
+def _hexagons(rng: np.random.Generator, palette: tuple[Rgb, ...]) -> Image:
+    """Hexagonal floor tiles of varied shades with dark joints (the Voronoi cells of a
+    staggered lattice, periodic)."""
+    tile, joint = _pick(rng, palette, 2)
+    across, down = ((5, 6), (7, 8), (12, 14))[int(rng.integers(3))]
+    rows, cols = _grid(1)
+    nearest = np.full(rows.shape, np.inf)
+    second = np.full(rows.shape, np.inf)
+    cell = np.zeros(rows.shape, dtype=int)
+    for j in range(down):
+        for i in range(across):
+            dy = np.abs(rows - (j + 0.5) / down)
+            dx = np.abs(cols - (i + 0.5 + 0.5 * (j % 2)) / across % 1.0)
+            distance = np.hypot(np.minimum(dy, 1 - dy), np.minimum(dx, 1 - dx))
+            closer = distance < nearest
+            second = np.where(closer, nearest, np.minimum(second, distance))
+            nearest[closer], cell[closer] = distance[closer], j * across + i
+    shade = rng.uniform(0.8, 1.0, across * down)[cell]
+    image = tile * shade[..., None]
+    image[second - nearest < 0.08 / across] = joint
+    return image
+
+
 TEXTURE_KINDS: dict[str, TextureKind] = {
     "checker": TextureKind(
         ((60, 60, 70), (200, 200, 205), (90, 110, 140), (230, 225, 210), (150, 40, 40)), _checker
@@ -217,6 +274,20 @@ TEXTURE_KINDS: dict[str, TextureKind] = {
     ),
     "plaid": TextureKind(
         ((60, 80, 50), (190, 60, 50), (220, 220, 200), (40, 60, 100), (160, 150, 90)), _plaid
+    ),
+    "concrete": TextureKind(
+        ((128, 126, 121), (163, 160, 152), (97, 99, 104), (186, 181, 169), (141, 133, 124)),
+        _concrete,
+    ),
+    "carpet": TextureKind(
+        ((52, 70, 98), (122, 48, 60), (74, 96, 68), (152, 141, 118), (88, 58, 96)), _carpet
+    ),
+    "plaster": TextureKind(
+        ((241, 231, 211), (196, 170, 131), (214, 184, 203), (168, 197, 184), (150, 135, 119)),
+        _plaster,
+    ),
+    "hexagons": TextureKind(
+        ((33, 37, 41), (201, 82, 31), (58, 142, 171), (212, 199, 58), (151, 157, 163)), _hexagons
     ),
 }
 
