@@ -105,8 +105,9 @@ _HEADROOM_M = 0.6
 _KEEP_OUT_GROW_M = 0.1
 _DOOR_END_M = 0.45
 """Wall kept beside a doorway, to the wall's end or the next doorway's share."""
-_CENTRE_HALF_M = 0.4
-"""Half-size of the square kept free at each room's centre at camera height (0.8-1.4 m)."""
+_CENTRE_HALF_M = 0.3
+"""Half-size of the square kept free at each room's centre at camera height (0.9-1.1 m)."""
+_CAMERA_Z_M = (0.9, 1.1)
 _PLACE_TRIES = 40
 _INF = math.inf
 
@@ -203,6 +204,7 @@ class _Kit:
         self.items: list[Furniture] = []
         self._taken: list[tuple[Rect, float, float]] = []
         self._keepouts: list[tuple[Rect, float, float]] = []
+        self.centres: list[Vec2] = []
 
     def surface(self, kinds: tuple[str, ...], textured: float) -> tuple[Rgba, str | None]:
         return _surface(self.rng, self.look, kinds, textured)
@@ -224,13 +226,20 @@ class _Kit:
         for room in rooms:
             cx, cy = (np.add(room.min_xy_m, room.max_xy_m) / 2).tolist()
             h = _CENTRE_HALF_M
-            self.keep_clear((cx - h, cy - h, cx + h, cy + h), (0.8, 1.4))
+            self.keep_clear((cx - h, cy - h, cx + h, cy + h), _CAMERA_Z_M)
+            self.centres.append((cx, cy))
 
     def fits(
-        self, rect: Rect, z_m: tuple[float, float], gap_m: float, headroom_m: float = _HEADROOM_M
+        self,
+        rect: Rect,
+        z_m: tuple[float, float],
+        gap_m: float,
+        headroom_m: float = _HEADROOM_M,
+        centres: bool = True,
     ) -> bool:
         """Whether ``rect`` at heights ``z_m`` keeps ``gap_m`` from the furniture so far
-        (or ``headroom_m`` above or below it) and stays out of the kept-free space."""
+        (or ``headroom_m`` above or below it) and stays out of the kept-free space (without
+        ``centres``, the rooms' centres excepted)."""
         z0, z1 = z_m
         grown = _grow(rect, gap_m)
         for other, low, high in self._taken:
@@ -240,6 +249,7 @@ class _Kit:
         return not any(
             _overlap(near, keepout) and low < z1 and z0 < high
             for keepout, low, high in self._keepouts
+            if centres or (low, high) != _CAMERA_Z_M
         )
 
     def claim(self, rect: Rect, z_m: tuple[float, float], items: Sequence[Furniture]) -> None:
@@ -263,8 +273,20 @@ class _Kit:
         for _ in range(_PLACE_TRIES):
             cx, cy = _u(self.rng, x0 + sx / 2, x1 - sx / 2), _u(self.rng, y0 + sy / 2, y1 - sy / 2)
             if side is not None:
-                cx = round(x0 + sx / 2, 3) if side == 0 else round(x1 - sx / 2, 3) if side == 1 else cx
-                cy = round(y0 + sy / 2, 3) if side == 2 else round(y1 - sy / 2, 3) if side == 3 else cy
+                cx = (
+                    round(x0 + sx / 2, 3)
+                    if side == 0
+                    else round(x1 - sx / 2, 3)
+                    if side == 1
+                    else cx
+                )
+                cy = (
+                    round(y0 + sy / 2, 3)
+                    if side == 2
+                    else round(y1 - sy / 2, 3)
+                    if side == 3
+                    else cy
+                )
             rect = (cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
             if self.fits(rect, piece.z_m, gap_m, headroom_m):
                 self.claim(rect, piece.z_m, piece.build((cx, cy)))
@@ -282,9 +304,7 @@ class _Kit:
         piece = make(side >= 2)
         return any(self.put(region, piece, gap_m, side) for region in self._order(regions))
 
-    def free(
-        self, regions: Sequence[Rect], piece: _Piece, gap_m: float, wall_gap_m: float
-    ) -> bool:
+    def free(self, regions: Sequence[Rect], piece: _Piece, gap_m: float, wall_gap_m: float) -> bool:
         """A piece standing free in one of ``regions``, ``wall_gap_m`` from its sides."""
         return any(
             self.put(_grow(region, -wall_gap_m), piece, gap_m) for region in self._order(regions)
@@ -347,7 +367,9 @@ def _table_maker(kit: _Kit, size: tuple[float, float, float]) -> Callable[[bool]
     return make
 
 
-def _box_maker(kit: _Kit, length_m: float, depth_m: float, height_m: float) -> Callable[[bool], _Piece]:
+def _box_maker(
+    kit: _Kit, length_m: float, depth_m: float, height_m: float
+) -> Callable[[bool], _Piece]:
     """A floor box ``length_m`` along x or y."""
     color, texture = kit.furniture_look()
 
@@ -356,7 +378,9 @@ def _box_maker(kit: _Kit, length_m: float, depth_m: float, height_m: float) -> C
         return _Piece(
             size_xy,
             (0.0, height_m),
-            lambda c: [Box((c[0], c[1], height_m / 2), (*size_xy, height_m), color, texture=texture)],
+            lambda c: [
+                Box((c[0], c[1], height_m / 2), (*size_xy, height_m), color, texture=texture)
+            ],
         )
 
     return make
@@ -417,8 +441,10 @@ def _cell_walls(
             if high - width / 2 >= low:
                 placed[index].append(Doorway(_u(rng, low, high - width / 2), width, height))
     shared = kit.surface(kit.look.wall_kinds, 0.7)
-    looks = {cell.name: shared if one_look else kit.surface(kit.look.wall_kinds, 0.7)
-             for cell in layout.cells}
+    looks = {
+        cell.name: shared if one_look else kit.surface(kit.look.wall_kinds, 0.7)
+        for cell in layout.cells
+    }
     kinds = {cell.name: cell.kind for cell in layout.cells}
     walls = []
     for (start, end, owners), wall_doors in zip(segments, placed, strict=True):
@@ -453,7 +479,9 @@ def _arena(rng: np.random.Generator, name: str) -> Scene:
     gap_m = _u(rng, 1.6, 2.4)
     length_m = round(depth - gap_m, 2)
     from_south = bool(rng.random() < 0.5)
-    start, end = ((split, 0.0), (split, length_m)) if from_south else ((split, depth), (split, gap_m))
+    start, end = (
+        ((split, 0.0), (split, length_m)) if from_south else ((split, depth), (split, gap_m))
+    )
     door_width, door_height = _u(rng, 0.9, 1.1), _u(rng, 2.0, 2.1)
     offset = _u(rng, 0.9 + door_width / 2, length_m - 0.9 - door_width / 2)
     color, texture = kit.furniture_look(0.5)
@@ -486,3 +514,493 @@ def _arena(rng: np.random.Generator, name: str) -> Scene:
         tripod = _pole(kit, _u(rng, 1.5, 1.9), 3, _u(rng, 0.15, 0.22), 0.02)
         kit.free(regions, tripod, 0.7, 0.5)
     return kit.scene(name, [*walls, partition], rooms)
+
+
+def _flat(rng: np.random.Generator, name: str) -> Scene:
+    """Kitchen and bedroom on one side of a straight hall, a living room (and a study)
+    on the other, all opening onto the hall through narrow doorways."""
+    kit = _Kit(rng, _LOOKS["flat"], _u(rng, 2.3, 2.4))
+    length, hall_m = _u(rng, 6.6, 8.2), _u(rng, 1.3, 1.5)
+    south, north = _u(rng, 3.2, 3.8), _u(rng, 3.2, 3.8)
+    hall_y, top = round(south + hall_m, 2), round(south + hall_m + north, 2)
+    cut = round(length * _u(rng, 0.42, 0.58), 2)
+    cells = [
+        _Cell("kitchen", "room", (0.0, 0.0, cut, south)),
+        _Cell("bedroom", "room", (cut, 0.0, length, south)),
+        _Cell("hall", "corridor", (0.0, south, length, hall_y)),
+    ]
+    doors = [("kitchen", "hall", 1), ("bedroom", "hall", 1), ("living", "hall", 1)]
+    if rng.random() < 0.5:
+        cells.append(_Cell("living", "room", (0.0, hall_y, length, top)))
+    else:
+        cut = round(length * _u(rng, 0.4, 0.6), 2)
+        cells += [
+            _Cell("living", "room", (0.0, hall_y, cut, top)),
+            _Cell("study", "room", (cut, hall_y, length, top)),
+        ]
+        doors.append(("study", "hall" if rng.random() < 0.5 else "living", 1))
+    layout = _Layout(tuple(cells), frozenset(), tuple((a, b) for a, b, _ in doors))
+    walls, rooms = _cell_walls(kit, layout, 0.1, doors, (0.85, 0.9), (2.0, 2.05))
+    furnish = {
+        "kitchen": _kitchen,
+        "bedroom": _bedroom,
+        "hall": _hall,
+        "living": _living,
+        "study": _study,
+    }
+    for room in rooms:
+        furnish[room.name](kit, _rect(room))
+    return kit.scene(name, walls, rooms)
+
+
+def _pendant(kit: _Kit, region: Rect) -> None:
+    """A pendant lamp (to fly under) hanging to 1.8-1.85 m."""
+    rng = kit.rng
+    lamp = _xy(bool(rng.random() < 0.5), _u(rng, 1.0, 1.4), _u(rng, 0.3, 0.45))
+    kit.free([region], _hung_box(kit, lamp, _u(rng, 1.8, 1.85)), 0.6, 0.8)
+
+
+def _kitchen(kit: _Kit, region: Rect) -> None:
+    rng = kit.rng
+    run_m, run_color = _u(rng, 1.8, 2.6), kit.color()
+    upper_m = _u(rng, 1.4, 1.5)
+
+    def kitchen_run(along_x: bool) -> _Piece:
+        """A counter with wall cupboards above it."""
+        low, high = _xy(along_x, run_m, 0.6), _xy(along_x, run_m, 0.35)
+
+        def build(c: Vec2) -> list[Furniture]:
+            # The cupboards stand at the wall side of the counter's footprint.
+            x0, y0, x1, y1 = region
+            shift = 0.125
+            cx = c[0] if along_x else (c[0] - shift if c[0] < (x0 + x1) / 2 else c[0] + shift)
+            cy = (c[1] - shift if c[1] < (y0 + y1) / 2 else c[1] + shift) if along_x else c[1]
+            upper_h = round(kit.ceiling_m - upper_m, 2)
+            return [
+                Box((c[0], c[1], 0.45), (*low, 0.9), run_color),
+                Box((cx, cy, upper_m + upper_h / 2), (*high, upper_h), run_color),
+            ]
+
+        return _Piece(low, (0.0, kit.ceiling_m), build)
+
+    kit.against_wall([region], kitchen_run, 0.6)
+    kit.against_wall([region], _box_maker(kit, 0.65, 0.65, _u(rng, 1.75, 1.9)), 0.6)  # fridge
+    island = _xy(bool(rng.random() < 0.5), _u(rng, 1.4, 1.8), _u(rng, 0.7, 0.9))
+    placed = kit.free([region], _floor_box(kit, island, _u(rng, 0.88, 0.95)), 0.7, 0.8)
+    if not placed:
+        size = (_u(rng, 1.1, 1.4), _u(rng, 0.7, 0.8), 0.74)
+        kit.free([region], _table_maker(kit, size)(bool(rng.random() < 0.5)), 0.6, 0.6)
+    _pendant(kit, region)
+
+
+def _bedroom(kit: _Kit, region: Rect) -> None:
+    """A bed with its head to a side wall or the outer wall (free on both long sides), a
+    wardrobe, a dresser."""
+    rng = kit.rng
+    width_m, height_m = _u(rng, 1.4, 1.6), _u(rng, 0.55, 0.65)
+    x0, y0, x1, y1 = region
+    color, texture = kit.furniture_look(0.6)
+    ways = [(True, int(rng.choice([0, 1]))), (False, 2)]  # the hall is on the high-y side
+    for k in rng.permutation(2):
+        along_x, side = ways[int(k)]
+        size = (*_xy(along_x, 2.0, width_m), height_m)
+        bed = _Piece(
+            size[:2],
+            (0.0, height_m),
+            lambda c, size=size: [Box((c[0], c[1], size[2] / 2), size, color, texture=texture)],
+        )
+        spot = (x0, y0 + 0.7, x1, y1 - 0.7) if along_x else (x0 + 0.7, y0, x1 - 0.7, y1)
+        if kit.put(spot, bed, 0.6, side):
+            break
+    kit.against_wall([region], _box_maker(kit, _u(rng, 1.0, 1.6), 0.6, _u(rng, 1.9, 2.05)), 0.6)
+    kit.against_wall([region], _box_maker(kit, _u(rng, 0.9, 1.2), 0.45, _u(rng, 0.75, 0.85)), 0.6)
+
+
+def _living(kit: _Kit, region: Rect) -> None:
+    """A sofa standing free (seat and back), a low table, a TV stand, a lamp or two."""
+    rng = kit.rng
+    along_x = bool(rng.random() < 0.5)
+    length_m, seat_color = _u(rng, 1.8, 2.2), kit.color()
+    back_m = _u(rng, 0.8, 0.9)
+    flip = 1.0 if rng.random() < 0.5 else -1.0
+
+    def sofa(c: Vec2) -> list[Furniture]:
+        back = (c[0], c[1] + flip * 0.35) if along_x else (c[0] + flip * 0.35, c[1])
+        return [
+            Box((c[0], c[1], 0.22), (*_xy(along_x, length_m, 0.9), 0.44), seat_color),
+            Box((*back, back_m / 2), (*_xy(along_x, length_m, 0.2), back_m), seat_color),
+        ]
+
+    kit.free([region], _Piece(_xy(along_x, length_m, 0.9), (0.0, back_m), sofa), 0.7, 0.8)
+    table = (_u(rng, 0.9, 1.2), _u(rng, 0.5, 0.6), _u(rng, 0.4, 0.48))
+    kit.free([region], _table_maker(kit, table)(along_x), 0.6, 0.7)
+    kit.against_wall([region], _box_maker(kit, _u(rng, 1.2, 1.8), 0.4, _u(rng, 0.45, 0.55)), 0.6)
+    kit.free([region], _pole(kit, _u(rng, 1.5, 1.65), 3, 0.15, 0.015), 0.6, 0.3)  # floor lamp
+    _pendant(kit, region)
+
+
+def _study(kit: _Kit, region: Rect) -> None:
+    rng = kit.rng
+    desk = (_u(rng, 1.2, 1.5), _u(rng, 0.6, 0.7), _u(rng, 0.72, 0.76))
+    kit.against_wall([region], _table_maker(kit, desk), 0.6)
+    kit.against_wall([region], _box_maker(kit, _u(rng, 0.8, 1.2), 0.35, _u(rng, 1.7, 1.95)), 0.6)
+    kit.free([region], _floor_box(kit, (0.8, 0.8), _u(rng, 0.75, 0.85), 0.6), 0.6, 0.6)  # chair
+    _pendant(kit, region)
+
+
+def _hall(kit: _Kit, region: Rect) -> None:
+    """A coat rack in a corner and a low shoe cabinet."""
+    rng = kit.rng
+    x0, y0, x1, y1 = region
+    end = (x0, y0, x0 + 0.7, y1) if rng.random() < 0.5 else (x1 - 0.7, y0, x1, y1)
+    kit.put(end, _pole(kit, _u(rng, 1.7, 1.8), 4, 0.25, 0.015), 0.3, int(rng.choice([2, 3])))
+    kit.against_wall([region], _box_maker(kit, _u(rng, 0.7, 1.0), 0.32, 0.45), 0.6)
+
+
+def _warehouse(rng: np.random.Generator, name: str) -> Scene:
+    """A long hall of racks under beams, crates and a pallet row, and a dispatch room."""
+    kit = _Kit(rng, _LOOKS["warehouse"], _u(rng, 4.0, 4.5))
+    length, width, dispatch = _u(rng, 12.0, 14.0), _u(rng, 6.5, 7.5), _u(rng, 2.6, 3.2)
+    layout = _Layout(
+        (
+            _Cell("dispatch", "room", (0.0, 0.0, dispatch, width)),
+            _Cell("hall", "room", (dispatch, 0.0, length, width)),
+        ),
+        frozenset(),
+        (("dispatch", "hall"),),
+    )
+    doors = [("dispatch", "hall", 1 if rng.random() < 0.5 else 2)]
+    walls, rooms = _cell_walls(kit, layout, 0.25, doors, (1.3, 1.6), (2.4, 2.8))
+    office, hall = (_rect(room) for room in rooms)
+    x0, y0, x1, y1 = hall
+    beam_bottom = _u(rng, 3.0, 3.3)
+    beams = int(rng.integers(2, 4))
+    for k in range(beams):  # from wall to wall, to fly under
+        x = round(x0 + (k + _u(rng, 0.3, 0.7)) * (x1 - x0) / beams, 2)
+        depth_m = _u(rng, 0.3, 0.4)
+        beam = _hung_box(
+            kit,
+            (depth_m, round(y1 - y0 - 0.02, 2)),
+            beam_bottom,
+            round(beam_bottom + _u(rng, 0.45, 0.55), 2),
+        )
+        rect = (x - depth_m / 2, y0, x + depth_m / 2, y1)
+        if kit.fits(rect, beam.z_m, 0.0):
+            kit.claim(rect, beam.z_m, beam.build((x, (y0 + y1) / 2)))
+    _racks(kit, hall)
+    for _ in range(int(rng.integers(2, 4))):  # stacks of crates
+        crates = (_u(rng, 1.0, 1.3), _u(rng, 0.8, 1.2), round(0.5 * int(rng.integers(2, 4)), 2))
+        kit.against_wall([hall, office], _box_maker(kit, *crates), 0.8)
+    pallets = _xy(bool(rng.random() < 0.3), _u(rng, 2.0, 2.6), _u(rng, 0.9, 1.2))
+    kit.free([hall], _floor_box(kit, pallets, _u(rng, 0.7, 0.95)), 0.9, 0.9)  # to fly over
+    for _ in range(2):
+        column = _Piece((0.4, 0.4), (0.0, kit.ceiling_m), _column(kit))
+        kit.free([hall], column, 0.9, 1.0)
+    desk = (_u(rng, 1.2, 1.6), _u(rng, 0.7, 0.8), 0.75)
+    kit.against_wall([office], _table_maker(kit, desk), 0.6)
+    kit.against_wall([office], _box_maker(kit, 0.5, 0.6, _u(rng, 1.1, 1.4)), 0.6)
+    return kit.scene(name, walls, rooms)
+
+
+def _column(kit: _Kit) -> Callable[[Vec2], list[Furniture]]:
+    radius_m = _u(kit.rng, 0.15, 0.2)
+    color, texture = kit.furniture_look(0.4)
+    return lambda c: [Pillar(c, radius_m, kit.ceiling_m, color, texture)]
+
+
+def _racks(kit: _Kit, hall: Rect) -> None:
+    """Rows of racks (shelves on posts) along the long walls and, where the hall is wide
+    enough, down its middle; crates stand on some of them."""
+    rng = kit.rng
+    x0, y0, x1, y1 = hall
+    depth_m, top_m, rack_m = _u(rng, 0.8, 1.0), _u(rng, 1.9, 2.2), _u(rng, 2.2, 2.8)
+    count = min(3, int((x1 - x0 - 1.6 - 3.5) / (rack_m + 0.1)))
+    start = x0 + _u(rng, 1.4, 1.8)
+    rows = [y0 + depth_m / 2, y1 - depth_m / 2]
+    if y1 - y0 >= 6.4:
+        rows.append(round((y0 + y1) / 2 + _u(rng, -0.2, 0.2), 3))
+    color, texture = kit.surface(kit.look.furniture_kinds, 0.2)
+    for y in rows:
+        for k in range(count):
+            x = round(start + k * (rack_m + 0.1) + rack_m / 2, 3)
+            rect = (x - rack_m / 2, y - depth_m / 2, x + rack_m / 2, y + depth_m / 2)
+            parts: list[Furniture] = [
+                Shelf((x, y), (rack_m, depth_m, top_m), 0.06, "posts", 0.08, 0.0, color, texture)
+            ]
+            if rng.random() < 0.5:
+                size = (_u(rng, 0.8, 1.2), round(depth_m - 0.1, 2), _u(rng, 0.4, 0.55))
+                cx = round(x + _u(rng, -0.5, 0.5) * (rack_m - size[0]), 3)
+                parts.append(Box((cx, y, top_m + size[2] / 2), size, kit.color()))
+            z_m = (0.0, top_m + 0.55)
+            if kit.fits(rect, z_m, 0.0, headroom_m=0.2):
+                kit.claim(rect, z_m, parts)
+
+
+def _office(rng: np.random.Generator, name: str) -> Scene:
+    """Open-plan cubicles and a meeting room behind a corridor along the front."""
+    kit = _Kit(rng, _LOOKS["office"], _u(rng, 3.0, 3.3))
+    length, front, depth = _u(rng, 11.0, 13.0), _u(rng, 1.6, 1.9), _u(rng, 6.4, 7.2)
+    meeting, top = _u(rng, 3.0, 3.5), round(front + depth, 2)
+    layout = _Layout(
+        (
+            _Cell("corridor", "corridor", (0.0, 0.0, length, front)),
+            _Cell("open_plan", "room", (0.0, front, round(length - meeting, 2), top)),
+            _Cell("meeting", "room", (round(length - meeting, 2), front, length, top)),
+        ),
+        frozenset(),
+        (("open_plan", "corridor"), ("meeting", "corridor"), ("open_plan", "meeting")),
+    )
+    doors = [("open_plan", "corridor", 2), ("meeting", "corridor", 1)]
+    if rng.random() < 0.5:
+        doors.append(("open_plan", "meeting", 1))
+    walls, rooms = _cell_walls(kit, layout, 0.14, doors, (0.9, 1.0), (2.05, 2.2))
+    corridor, open_plan, meeting_room = (_rect(room) for room in rooms)
+    partitions = _cubicles(kit, open_plan)
+    for _ in range(int(rng.integers(2, 4))):  # light panels, to fly under
+        panel = _xy(bool(rng.random() < 0.5), _u(rng, 1.4, 2.0), _u(rng, 0.3, 0.4))
+        bottom = _u(rng, 2.15, 2.35)
+        lamp = _hung_box(kit, panel, bottom, round(bottom + 0.42, 2))
+        kit.free([open_plan, meeting_room], lamp, 0.6, 0.6)
+    table = (_u(rng, 2.2, 2.8), _u(rng, 1.0, 1.2), 0.74)
+    kit.free([meeting_room], _table_maker(kit, table)(False), 0.7, 0.7)
+    credenza = _xy(bool(rng.random() < 0.5), _u(rng, 1.6, 2.0), _u(rng, 0.5, 0.6))
+    kit.free([open_plan, meeting_room], _floor_box(kit, credenza, _u(rng, 0.85, 1.0)), 0.9, 0.9)
+    for _ in range(int(rng.integers(1, 3))):
+        column = _Piece((0.5, 0.5), (0.0, kit.ceiling_m), _column(kit))
+        kit.free([open_plan], column, 0.9, 1.0)
+    for _ in range(int(rng.integers(1, 3))):  # filing cabinets
+        cabinet = _box_maker(kit, 0.5, 0.6, _u(rng, 0.7, 1.3))
+        kit.against_wall([open_plan, meeting_room], cabinet, 0.6)
+    kit.against_wall([meeting_room], lambda _: _pole(kit, 1.75, 4, 0.22, 0.015), 0.6)
+    kit.against_wall([corridor], _box_maker(kit, 0.35, 0.35, 1.1), 0.8)  # a water cooler
+    return kit.scene(name, [*walls, *partitions], rooms)
+
+
+def _cubicles(kit: _Kit, region: Rect) -> list[Wall]:
+    """Two rows of cubicles back to back: a spine, side panels across it and a desk in
+    each, their fronts open."""
+    rng = kit.rng
+    x0, y0, x1, y1 = region
+    cell_m, deep_m, high_m, thick = _u(rng, 1.6, 1.8), _u(rng, 1.4, 1.6), _u(rng, 1.2, 1.5), 0.06
+    count = min(3, int((x1 - x0 - 2.8) / cell_m))
+    xs = (x0 + 1.4, x1 - 1.4 - count * cell_m)
+    ys = (y0 + 1.45 + deep_m, y1 - 1.1 - deep_m)
+    if count < 1 or xs[1] < xs[0] or ys[1] < ys[0]:
+        return []
+    for _ in range(_PLACE_TRIES):
+        left, spine = _u(rng, *xs), _u(rng, *ys)
+        right = round(left + count * cell_m, 2)
+        rect = (left, spine - deep_m, right, spine + deep_m)
+        panels = [(left, spine, right, spine)] + [
+            (left + k * cell_m, spine - deep_m, left + k * cell_m, spine + deep_m)
+            for k in range(count + 1)
+        ]
+        seen = all(  # the room's centre off the panels, for a camera there
+            not _overlap(_grow(panel, 0.4), (cx, cy, cx, cy))
+            for panel in panels
+            for cx, cy in kit.centres
+        )
+        if seen and kit.fits(rect, (0.0, high_m), 0.0, centres=False):
+            break
+    else:
+        return []
+    color, texture = kit.furniture_look(0.7)
+    walls = [Wall((left, spine), (right, spine), high_m, thick, color, texture)]
+    for k in range(count + 1):
+        x = round(left + k * cell_m, 2)
+        walls.append(
+            Wall(
+                (x, round(spine - deep_m, 2)),
+                (x, round(spine + deep_m, 2)),
+                high_m,
+                thick,
+                color,
+                texture,
+            )
+        )
+    desk_color, desk_texture = kit.furniture_look(0.3)
+    desks: list[Furniture] = []
+    size = (round(cell_m - 0.3, 2), 0.7, 0.73)
+    for k in range(count):
+        for sign in (-1.0, 1.0):
+            centre = (round(left + (k + 0.5) * cell_m, 3), round(spine + sign * 0.39, 3))
+            desks.append(Table(centre, size, color_rgba=desk_color, texture=desk_texture))
+    kit.claim(rect, (0.0, high_m), desks)
+    return walls
+
+
+def _gym(rng: np.random.Generator, name: str) -> Scene:
+    """A hall of pillar rows under hanging light bars, benches and a vaulting box, with a
+    lobby along one end."""
+    kit = _Kit(rng, _LOOKS["gym"], _u(rng, 3.2, 3.6))
+    lobby, length, width = _u(rng, 1.8, 2.2), _u(rng, 10.5, 12.5), _u(rng, 7.5, 8.5)
+    layout = _Layout(
+        (
+            _Cell("lobby", "corridor", (0.0, 0.0, lobby, width)),
+            _Cell("hall", "room", (lobby, 0.0, round(lobby + length, 2), width)),
+        ),
+        frozenset(),
+        (("hall", "lobby"),),
+    )
+    walls, rooms = _cell_walls(kit, layout, 0.2, [("hall", "lobby", 2)], (1.1, 1.4), (2.1, 2.3))
+    lobby_room, hall = (_rect(room) for room in rooms)
+    x0, y0, x1, y1 = hall
+    per_row = int(rng.integers(3, 5))
+    step = (x1 - x0) / per_row
+    radius_m = _u(rng, 0.2, 0.28)
+    color, texture = kit.furniture_look(0.5)
+    for fraction in (1 / 3, 2 / 3):  # rows of pillars
+        y = round(y0 + fraction * (y1 - y0) + _u(rng, -0.2, 0.2), 3)
+        for k in range(per_row):
+            x = round(x0 + (k + 0.5) * step, 3)
+            rect = (x - radius_m, y - radius_m, x + radius_m, y + radius_m)
+            if kit.fits(rect, (0.0, kit.ceiling_m), 0.0):
+                kit.claim(
+                    rect,
+                    (0.0, kit.ceiling_m),
+                    [Pillar((x, y), radius_m, kit.ceiling_m, color, texture)],
+                )
+    lamp_rows = [0.5] + ([1 / 6, 5 / 6] if rng.random() < 0.5 else [])
+    bar_m, bottom = _u(rng, 1.2, 1.6), _u(rng, 1.8, 2.2)
+    for fraction in lamp_rows:  # light bars between the pillars, to fly under
+        y = round(y0 + fraction * (y1 - y0), 3)
+        for k in range(1, per_row):
+            x = round(x0 + k * step, 3)
+            lamp = _hung_box(kit, (bar_m, 0.35), bottom)
+            rect = (x - bar_m / 2, y - 0.175, x + bar_m / 2, y + 0.175)
+            if kit.fits(rect, lamp.z_m, 0.3):
+                kit.claim(rect, lamp.z_m, lamp.build((x, y)))
+    for _ in range(int(rng.integers(2, 4))):  # benches
+        bench = _box_maker(kit, _u(rng, 1.8, 2.4), _u(rng, 0.35, 0.42), _u(rng, 0.52, 0.58))
+        kit.against_wall([hall], bench, 0.8)
+    vault = _xy(bool(rng.random() < 0.5), _u(rng, 1.2, 1.6), _u(rng, 0.6, 0.8))
+    kit.free([hall], _floor_box(kit, vault, _u(rng, 0.9, 1.15), 0.6), 0.9, 1.0)  # to fly over
+    for _ in range(int(rng.integers(1, 3))):  # mats
+        mat = _xy(bool(rng.random() < 0.5), _u(rng, 1.6, 2.0), _u(rng, 0.9, 1.2))
+        kit.free([hall], _floor_box(kit, mat, _u(rng, 0.06, 0.1), 0.6), 0.6, 0.6)
+    kit.put((x0, y0 + 1.5, x1, y1 - 1.5), _hoop(kit), 0.6, 1)
+    bench = _box_maker(kit, _u(rng, 1.4, 2.0), 0.4, 0.45)
+    kit.put(lobby_room, bench(False), 0.6, 0)
+    kit.put(lobby_room, _box_maker(kit, _u(rng, 1.2, 1.8), 0.45, 1.9)(False), 0.6, 0)  # lockers
+    return kit.scene(name, walls, rooms)
+
+
+def _hoop(kit: _Kit) -> _Piece:
+    """A basketball hoop on a post by the high-x wall, its arm reaching into the hall."""
+    height_m = _u(kit.rng, 2.6, min(2.9, kit.ceiling_m - 0.3))
+    color = kit.color()
+    return _Piece(
+        (0.8, 0.3),
+        (0.0, height_m),
+        lambda c: [
+            Pole((c[0] + 0.3, c[1]), height_m, 0.04, 1, 0.6, yaw_deg=180.0, color_rgba=color)
+        ],
+    )
+
+
+_TEMPLATES: dict[str, Callable[[np.random.Generator, str], Scene]] = {
+    "arena": _arena,
+    "flat": _flat,
+    "warehouse": _warehouse,
+    "office": _office,
+    "gym": _gym,
+}
+
+
+def generate_wild_scene(template: str, seed: int, name: str | None = None) -> Scene:
+    """A wild scene of ``template``; the same template and seed always give the same scene.
+
+    Raises:
+        ValueError: unknown template.
+        RuntimeError: no draw within ``MAX_ATTEMPTS`` offers every episode category and
+            is passable.
+    """
+    if template not in _TEMPLATES:
+        raise ValueError(f"unknown wild template {template!r}; known: {', '.join(_TEMPLATES)}")
+    rng = np.random.default_rng([seed, WILD_TEMPLATES.index(template), 7])
+    for _ in range(MAX_ATTEMPTS):
+        scene = _TEMPLATES[template](rng, name or f"{template}-{seed}")
+        if offers_every_category(scene) and is_reachable(scene):
+            return scene
+    raise RuntimeError(f"no passable {template} scene for seed {seed} in {MAX_ATTEMPTS} draws")
+
+
+def wild_yaml(name: str) -> str:
+    """The scene file text of the wild scene ``name`` (``wild_3``).
+
+    Raises:
+        KeyError: not a wild scene.
+    """
+    template, seed = WILD_SCENES[name]
+    comment = (
+        f"Generated by `python -m tools.make_scenes`: generate_wild_scene({template!r}, "
+        f"seed={seed}).\nEdit sim/scene_gen_wild.py and regenerate instead of editing this file."
+    )
+    return scene_to_yaml(generate_wild_scene(template, seed, name), comment)
+
+
+def offers_every_category(scene: Scene) -> bool:
+    """Whether the scene has a doorway between two rooms, a floor box to fly over (0.5 m
+    high to 0.8 m below the ceiling), a box to fly under (its bottom above 0.4 m, at
+    least 0.4 m deep) and a pillar or pole to fly round."""
+    ceiling_m = scene.interior_bounds()[1][2]
+    over = under = False
+    for box in scene.boxes:
+        (_, _, low), (_, _, high) = box.aabb()
+        if _straddled(box, scene.rooms):
+            over |= low < 0.05 and 0.5 < high < ceiling_m - 0.8
+            under |= low > 0.4 and min(high, ceiling_m) - low >= 0.4
+    doorway = bool(scene.doorways()) and len(scene.rooms) >= 2
+    return over and under and doorway and bool(scene.pillars or scene.poles)
+
+
+def _straddled(box: Box, rooms: Sequence[Room]) -> bool:
+    """Whether a room holds the box's footprint grown by 0.8 m across its long side (where
+    an over or under episode's ends stand)."""
+    (x0, y0, _), (x1, y1, _) = box.aabb()
+    grow = (0.0, 0.8) if x1 - x0 >= y1 - y0 else (0.8, 0.0)
+    lo, hi = (x0 - grow[0], y0 - grow[1]), (x1 + grow[0], y1 + grow[1])
+    return any(room.contains(lo) and room.contains(hi) for room in rooms)
+
+
+def is_reachable(scene: Scene) -> bool:
+    """Whether, at ``CHECK_HEIGHT_M``, every doorway and most of every room connect.
+
+    As :func:`sim.scene_gen.is_passable`, with ``CHECK_CLEARANCE_M`` (the wild scenes'
+    doorways are narrower): on a ``CHECK_CELL_M`` grid a cell is blocked where an
+    obstacle's bounding box, grown by the clearance, holds it (furniture
+    ``FLY_OVER_BELOW_M`` below that height is flown over); the doorways' cells must be
+    free and connected, and hold ``MIN_REACHABLE_ROOM_FRACTION`` of every room's free cells.
+    """
+    (x0, y0, _), (x1, y1, _) = scene.interior_bounds()
+    xs = np.arange(x0 + CHECK_CELL_M / 2, x1, CHECK_CELL_M)
+    ys = np.arange(y0 + CHECK_CELL_M / 2, y1, CHECK_CELL_M)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    blocked = np.zeros(gx.shape, dtype=bool)
+    r, z = CHECK_CLEARANCE_M, CHECK_HEIGHT_M
+    for solid in scene.obstacles():
+        low, high = solid.aabb()
+        if low[2] <= z + r and high[2] >= z - FLY_OVER_BELOW_M:
+            blocked |= (
+                (gx >= low[0] - r) & (gx <= high[0] + r) & (gy >= low[1] - r) & (gy <= high[1] + r)
+            )
+    labels, _ = ndimage.label(~blocked)
+    doors = set()
+    for door in scene.doorways():
+        i = int(np.argmin(np.abs(xs - door.center_xy_m[0])))
+        j = int(np.argmin(np.abs(ys - door.center_xy_m[1])))
+        doors.add(int(labels[i, j]))
+    if len(doors) != 1 or 0 in doors:
+        return False
+    (component,) = doors
+    for room in scene.rooms:
+        inside = (
+            (gx >= room.min_xy_m[0])
+            & (gx <= room.max_xy_m[0])
+            & (gy >= room.min_xy_m[1])
+            & (gy <= room.max_xy_m[1])
+            & ~blocked
+        )
+        if not inside.any() or (labels[inside] == component).mean() < MIN_REACHABLE_ROOM_FRACTION:
+            return False
+    return True

@@ -110,6 +110,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="power-cycle the Crazyflie of the sim.sitl already running (on --control-port) "
         "and exit",
     )
+    parser.add_argument(
+        "--flow-deck",
+        action="store_true",
+        help="attach a Flow deck v2 (height from its ranger, a drifting x and y from its flow): "
+        "the positioning deck the PC client's command-based flight asks for",
+    )
     parser.add_argument("--no-mocap", action="store_true", help="serve no OptiTrack stand-in")
     parser.add_argument("--no-camera", action="store_true", help="serve no AI-deck stand-in")
     parser.add_argument(
@@ -249,6 +255,7 @@ def main(argv: list[str] | None = None) -> int:
             FaultSchedule([f for f in faults if f.target in ("radio", "vehicle")]),
             args.seed,
             require_arming=not args.auto_arm,
+            flow_deck=args.flow_deck,
             reboot_on_disconnect=args.reboot_on_disconnect,
         )
     except (OSError, ValueError, zmq.ZMQError) as error:

@@ -59,8 +59,11 @@ class ExternalPoseEstimator:
         self.variance_m2 = self.variance_m2 + POSITION_PROCESS_NOISE_M2_PER_S * dt_s
         self._yaw_variance_rad2 += YAW_PROCESS_NOISE_RAD2_PER_S * dt_s
 
-    def correct_position(self, truth: VehicleState, measured_m: np.ndarray, std_m: float) -> None:
-        """Fuse one measured position (world frame) with standard deviation ``std_m``."""
+    def correct_position(
+        self, truth: VehicleState, measured_m: np.ndarray, std_m: float | np.ndarray
+    ) -> None:
+        """Fuse one measured position (world frame) with standard deviation ``std_m``
+        (one for all axes, or one per axis)."""
         gain = self.variance_m2 / (self.variance_m2 + std_m**2)
         innovation = np.asarray(measured_m, dtype=float) - (truth.position_m + self._error_m)
         self._error_m = self._error_m + gain * innovation

@@ -37,6 +37,7 @@ from sim.commander import CommanderMode
 from sim.physics import Physics
 from sim.sitl.battery import Battery
 from sim.sitl.estimator import ExternalPoseEstimator
+from sim.sitl.flow_deck import FlowDeck
 from sim.sitl.toc import CONTROLLER_DEFAULTS, PARAM_DEFAULTS
 from sim.stabilizer.pid_controller import PidController
 from sim.stabilizer.setpoint import Setpoint
@@ -73,12 +74,20 @@ class SimFirmware:
     """What the firmware does with the packets it receives, and what it logs."""
 
     def __init__(
-        self, physics: Physics, rng: np.random.Generator, require_arming: bool = True
+        self,
+        physics: Physics,
+        rng: np.random.Generator,
+        require_arming: bool = True,
+        flow_deck: bool = False,
     ) -> None:
+        """With ``flow_deck`` a Flow deck v2 is attached (``deck.bcFlow2`` is 1): its height
+        and flow correct the estimate (:mod:`sim.sitl.flow_deck`), and the estimator's
+        auto-select picks the Kalman filter, as the firmware does for that deck."""
         self.physics = physics
         physics.onboard = self
         self.commander = physics.commander
-        self.params: dict[str, float | int] = dict(PARAM_DEFAULTS)
+        self.flow_deck = FlowDeck(rng) if flow_deck else None
+        self.params: dict[str, float | int] = self._boot_params()
         self.estimator = ExternalPoseEstimator(rng)
         self.battery = Battery()
         self.require_arming = require_arming
@@ -115,6 +124,9 @@ class SimFirmware:
         self._truth = truth
         if self.is_flying(now_s):  # dead reckoning drifts in flight (on the ground it rests)
             self.estimator.predict(dt_s)
+        measured = None if self.flow_deck is None else self.flow_deck.measure(truth)
+        if measured is not None and self._kalman():
+            self.estimator.correct_position(truth, *measured)
         self.battery.step(dt_s, float(np.sum(self.physics.vehicle.motor_thrusts_n)))
         self.physics.battery_v = self.battery.voltage_v
         if self.params["kalman.resetEstimation"]:
@@ -218,7 +230,7 @@ class SimFirmware:
     def reboot(self) -> None:
         """As a power cycle: unlocked, disarmed, parameters, stabilizer and estimator reset."""
         self.commander.reset_lock()
-        self.params = dict(PARAM_DEFAULTS)
+        self.params = self._boot_params()
         self.physics.stabilizer = self.physics.boot_stabilizer()  # firmware defaults
         self.armed = not self.require_arming
         self.crashed = False
@@ -226,6 +238,15 @@ class SimFirmware:
         self._trajectories.clear()
         self.navigation_started_s, self._taken_off = None, False
         self._reset_estimator()
+
+    def _boot_params(self) -> dict[str, float | int]:
+        """The parameters at power-on: the defaults, with the attached decks' flags."""
+        return {**PARAM_DEFAULTS, "deck.bcFlow2": int(self.flow_deck is not None)}
+
+    def _kalman(self) -> bool:
+        """Whether the Kalman filter estimates: chosen, or auto-selected for a flow deck."""
+        chosen = self.params["stabilizer.estimator"]
+        return chosen == ESTIMATOR_KALMAN or (chosen == 0 and self.flow_deck is not None)
 
     def _supervise(self, now_s: float, truth: VehicleState) -> None:
         if self._estop_deadline_s is not None and now_s > self._estop_deadline_s:
@@ -248,10 +269,11 @@ class SimFirmware:
     def external_pose(self, position_m: np.ndarray, quat_xyzw: np.ndarray | None) -> None:
         """A forwarded mocap position (``extpos``) or pose (``extpose``).
 
-        Only the Kalman estimator (``stabilizer.estimator`` 2) fuses it, as onboard.
+        Only the Kalman estimator (``stabilizer.estimator`` 2, or auto with a flow deck)
+        fuses it, as onboard.
         """
         self.ext_pose = (position_m, quat_xyzw)
-        if self.params["stabilizer.estimator"] != ESTIMATOR_KALMAN:
+        if not self._kalman():
             return
         std_m = float(self.params["locSrv.extPosStdDev"])
         self.estimator.correct_position(self._truth, position_m, std_m)

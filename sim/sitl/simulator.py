@@ -64,6 +64,7 @@ class SitlWorld:
         faults: FaultSchedule,
         seed: int = 0,
         require_arming: bool = True,
+        flow_deck: bool = False,
         reboot_on_disconnect: bool = False,
     ) -> None:
         # The firmware boots on its defaults and auto-selected controller (the PID); the link
@@ -79,7 +80,7 @@ class SitlWorld:
             self.physics.close()
             raise ValueError(f"start {list(start_m)} is inside an obstacle of {scene.name}")
         rng = np.random.default_rng(seed)
-        self.firmware = SimFirmware(self.physics, rng, require_arming)
+        self.firmware = SimFirmware(self.physics, rng, require_arming, flow_deck)
         self.faults = faults
         self._navigation_s: float | None = None  # when the faults' clock started
         self.collided = False

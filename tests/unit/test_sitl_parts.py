@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import socket
 import sys
 import time
@@ -20,6 +21,7 @@ from sim.sitl.battery import Battery
 from sim.sitl.crtp import Packet, compress_quaternion, decompress_quaternion
 from sim.sitl.estimator import ExternalPoseEstimator
 from sim.sitl.firmware import SimFirmware, _reversed, _scaled, relative_plan
+from sim.sitl.flow_deck import FlowDeck
 from sim.sitl.radio import receive_stamped, stamped_socket
 from sim.sitl.toc import LOG_TOC, PARAM_DEFAULTS, PARAM_TOC, PARAM_TYPE_IDS, Entry, Toc
 from sim.vehicle_params import load_vehicle
@@ -118,6 +120,34 @@ def test_the_firmware_marks_the_navigation_at_its_first_setpoint_after_a_take_of
         assert firmware.navigation_started_s == 4.5
         firmware.reboot()
         assert firmware.navigation_started_s is None
+
+
+def test_a_flow_deck_gives_a_good_height_and_a_slowly_drifting_position() -> None:
+    deck = FlowDeck(np.random.default_rng(0))
+    hovering = state_at([1.0, 2.0, 0.8])
+    readings = []
+    for step in range(1000):  # 2 s of 500 Hz physics steps
+        reading = deck.measure(dataclasses.replace(hovering, stamp_s=step * 0.002))
+        if reading is not None:
+            readings.append(reading[0])
+    assert len(readings) == 200  # 2 s at 100 Hz
+    errors = np.array(readings) - np.array([1.0, 2.0, 0.8])
+    assert np.abs(errors[:, 2]).max() < 0.03  # the ranger
+    drift_m = np.linalg.norm(errors[-1, :2])
+    assert 0.001 < drift_m < 0.15  # the flow: a random walk of 2 cm per square-root second
+    too_high = dataclasses.replace(state_at([1.0, 2.0, 5.0]), stamp_s=10.0)
+    assert deck.measure(too_high) is None  # beyond the ranger's 4 m
+
+
+def test_a_flow_deck_is_listed_kept_through_a_reboot_and_picks_the_kalman_filter() -> None:
+    with Physics(load_vehicle("cf21"), 500.0) as physics:
+        plain = SimFirmware(physics, np.random.default_rng(0))
+        assert plain.params["deck.bcFlow2"] == 0 and not plain._kalman()
+        firmware = SimFirmware(physics, np.random.default_rng(0), flow_deck=True)
+        firmware.reboot()
+        assert firmware.params["deck.bcFlow2"] == 1 and firmware._kalman()
+        firmware.params["stabilizer.estimator"] = 1  # the complementary filter, chosen
+        assert not firmware._kalman()
 
 
 def state_at(position: list[float]) -> VehicleState:
