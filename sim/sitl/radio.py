@@ -10,7 +10,9 @@ to the address a request came from. The services:
 - platform (13): protocol version 12, firmware version, device type "CF21", legacy
   arming and crash recovery;
 - log (5): the TOC, blocks created, started at their period, stopped and deleted, data
-  sent at the requested period with the 24-bit millisecond timestamp;
+  sent at the requested period with the 24-bit millisecond timestamp; each client has
+  blocks of its own (every cflib numbers them from 1), each sent only to it (a shared
+  table sent two clients each other's blocks: short packets and wrong values);
 - parameters (2): the TOC, reads, writes (echoed), set by name, default values;
 - memory (4): one trajectory memory (4096 bytes) for Poly4D pieces;
 - localization (6): ``extpos``, ``extpose``, emergency stop and its watchdog;
@@ -60,6 +62,8 @@ ENOENT, E2BIG, ENOMEM, EEXIST = 2, 7, 12, 17
 TRAJECTORY_MEMORY_TYPE = 0x12
 LOSSY_PORTS = (Port.COMMANDER, Port.GENERIC_COMMANDER, Port.LOCALIZATION)
 IDLE_WAIT_S = 0.05
+PEER_SILENT_S = 2.0  # a client silent this long, with another heard since, has gone
+Peer = tuple[str, int]
 STREAMED_SETPOINTS = (6, 7, 8, 10)  # full state, position, velocity, hover
 SENT_POSES_KEPT = 512
 FRAME_STAMP = struct.Struct("<12xd")
@@ -114,10 +118,12 @@ class RadioLink:
         self._rng = rng
         self._socket = stamped_socket(host, port)
         self._arrived_s = 0.0
-        self._client: tuple[str, int] | None = None
+        self._client: Peer | None = None
         self.last_packet_s: float | None = None
         """When the last packet of a link arrived (host monotonic clock; None: none yet)."""
-        self._blocks: dict[int, LogBlock] = {}
+        self._peers: dict[Peer, dict[int, LogBlock]] = {}
+        """Each client's log blocks (every cflib numbers its own from 1)."""
+        self._heard_s: dict[Peer, float] = {}
         self.counters = {
             "packets_in": 0,
             "packets_lost": 0,
@@ -153,7 +159,8 @@ class RadioLink:
         try:
             while not stop.is_set():
                 now = time.monotonic()
-                due_s = min([now + IDLE_WAIT_S, *(b.next_due_s for b in self._blocks.values())])
+                due = [b.next_due_s for blocks in self._peers.values() for b in blocks.values()]
+                due_s = min([now + IDLE_WAIT_S, *due])
                 wait_s = max(0.0, due_s - now)
                 readable, _, _ = select.select([self._socket], [], [], wait_s)
                 if readable:
@@ -173,9 +180,11 @@ class RadioLink:
             return False
         return kind == "link-loss" or self._rng.uniform(0.0, 100.0) < fault.number("percent")
 
-    def _send(self, packet: Packet) -> None:
-        if self._client is not None and not self._faulty("link-loss"):
-            self._socket.sendto(packet.encode(), self._client)
+    def _send(self, packet: Packet, peer: Peer | None = None) -> None:
+        """To ``peer``, by default the client heard last (unless the link is lost)."""
+        peer = peer or self._client
+        if peer is not None and not self._faulty("link-loss"):
+            self._socket.sendto(packet.encode(), peer)
 
     def _receive(self, datagram: bytes, sender: tuple[str, int]) -> None:
         """One datagram; a malformed one (too long, truncated, out of range) is counted in
@@ -190,14 +199,15 @@ class RadioLink:
         if not datagram:
             return
         packet = Packet.decode(datagram)
-        if packet.port == Port.LINK and packet.channel == 3:  # the scan's null packet
+        if packet.port == Port.LINK and packet.channel == 3:  # a scan's or an idle link's
+            self._heard_s[sender] = time.monotonic()  # null packet: it is still there
             self._socket.sendto(Packet(Port.LINK, 3, b"").encode(), sender)
             return
         if self._faulty("link-loss") or (packet.port in LOSSY_PORTS and self._faulty("radio-loss")):
             self.counters["packets_lost"] += 1
             return
         self._client = sender
-        self.last_packet_s = time.monotonic()
+        self.last_packet_s = self._heard_s[sender] = time.monotonic()
         self.counters["packets_in"] += 1
         handler = self._handlers.get(packet.port)
         if handler is None or (not packet.data and packet.port != Port.LINK):
@@ -255,10 +265,11 @@ class RadioLink:
         command, data = packet.data[0], packet.data
         block_id = data[1] if len(data) > 1 else 0
         status = 0
+        blocks = self._peers.setdefault(self._sender(), {})
         if command in (6, 7):  # create, append (V2)
-            status = self._define_block(command == 6, block_id, data[2:])
+            status = self._define_block(blocks, command == 6, block_id, data[2:])
         elif command in (3, 8):  # start (period in 10 ms), start V2 (period in ms)
-            block = self._blocks.get(block_id)
+            block = blocks.get(block_id)
             if block is None:
                 status = ENOENT
             else:
@@ -266,27 +277,29 @@ class RadioLink:
                 block.period_s = max(period_ms, 1) / 1000.0
                 block.next_due_s = time.monotonic() + block.period_s
         elif command == 4:  # stop
-            block = self._blocks.get(block_id)
+            block = blocks.get(block_id)
             status = ENOENT if block is None else 0
             if block is not None:
                 block.next_due_s = math.inf
         elif command == 2:  # delete
-            status = 0 if self._blocks.pop(block_id, None) is not None else ENOENT
+            status = 0 if blocks.pop(block_id, None) is not None else ENOENT
         elif command == 5:  # reset
-            self._blocks.clear()
+            blocks.clear()
         else:
             return []
         return [Packet(Port.LOG, 1, bytes([command, block_id, status]))]
 
-    def _define_block(self, create: bool, block_id: int, items: bytes) -> int:
+    def _define_block(
+        self, blocks: dict[int, LogBlock], create: bool, block_id: int, items: bytes
+    ) -> int:
         if create:
-            if block_id in self._blocks:
+            if block_id in blocks:
                 return EEXIST
-            if len(self._blocks) >= LOG_MAX_BLOCKS:
+            if len(blocks) >= LOG_MAX_BLOCKS:
                 return ENOMEM
             block = LogBlock()
-        elif block_id in self._blocks:
-            block = self._blocks[block_id]
+        elif block_id in blocks:
+            block = blocks[block_id]
         else:
             return ENOENT
         variables = list(block.variables)
@@ -298,19 +311,35 @@ class RadioLink:
         candidate = LogBlock(variables)
         if candidate.size_bytes > LOG_MAX_BYTES:
             return E2BIG
-        self._blocks[block_id] = candidate
+        blocks[block_id] = candidate
         return 0
 
+    def _sender(self) -> Peer:
+        assert self._client is not None  # set for every packet before its handler runs
+        return self._client
+
     def _send_logs(self) -> None:
+        """Each client's due log blocks, to that client; the blocks of a client silent for
+        ``PEER_SILENT_S`` while another was heard are dropped (its link closed; the one
+        heard last keeps them through a lost link)."""
         wall_s = time.monotonic()
-        due = [(i, b) for i, b in self._blocks.items() if b.next_due_s <= wall_s]
+        silent = [p for p, heard_s in self._heard_s.items() if wall_s - heard_s > PEER_SILENT_S]
+        for peer in [p for p in silent if p != self._client]:
+            self._peers.pop(peer, None)
+            self._heard_s.pop(peer)
+        due = [
+            (peer, i, b)
+            for peer, blocks in self._peers.items()
+            for i, b in blocks.items()
+            if b.next_due_s <= wall_s
+        ]
         if not due:
             return
         with self._lock:
             now_s = self._now_s()
             values = self._firmware.log_values(now_s)
         stamp_ms = int(now_s * 1000.0) & 0xFFFFFF
-        for block_id, block in due:
+        for peer, block_id, block in due:
             block.next_due_s += block.period_s
             if block.next_due_s < wall_s:  # fell behind: skip, keep the cadence
                 block.next_due_s = wall_s + block.period_s
@@ -323,7 +352,7 @@ class RadioLink:
                     LOG_FORMATS[kind], values.get(LOG_TOC.entries[toc_id].full_name, 0)
                 )
             self.counters["log_packets"] += 1
-            self._send(Packet(Port.LOG, 2, payload))
+            self._send(Packet(Port.LOG, 2, payload), peer)
 
     def _param(self, packet: Packet, now_s: float) -> list[Packet]:
         data = packet.data

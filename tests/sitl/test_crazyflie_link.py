@@ -116,3 +116,30 @@ def test_log_data_arrives_at_the_requested_period(control: ControlClient, period
     assert abs(np.median(host_ms) - period_ms) <= 0.1 * period_ms
     assert 3.0 < received[-1][2]["pm.vbat"] < 4.25
     assert received[-1][2]["supervisor.info"] & 1  # can be armed
+
+
+def test_two_clients_at_once_each_get_their_own_log_blocks_whole(
+    control: ControlClient, tmp_path: Path
+) -> None:
+    # Each cflib numbers its blocks from 1: the battery block of one and the pose block of
+    # the other share an id. Each must get only its own packets, whole (the PC client's
+    # short log packets and its battery at -0.000 V came from another peer's blocks).
+    errors: list[str] = []
+    received: dict[str, list[dict[str, float]]] = {"battery": [], "pose": []}
+    layouts = {"battery": ["pm.vbat"], "pose": ["stateEstimate.x", "stateEstimate.y"]}
+    with connected(tmp_path / "a") as first, connected(tmp_path / "b") as second:
+        for cf, name in ((first, "battery"), (second, "pose")):
+            config = LogConfig(name=name, period_in_ms=20)
+            for variable in layouts[name]:
+                config.add_variable(variable, "float")
+            cf.log.add_config(config)
+            config.data_received_cb.add_callback(
+                lambda _t, data, _c, name=name: received[name].append(data)
+            )
+            config.error_cb.add_callback(lambda _c, message: errors.append(message))
+            config.start()
+        time.sleep(1.5)
+    assert not errors
+    assert len(received["battery"]) > 20 and len(received["pose"]) > 20
+    assert all(set(row) == {"pm.vbat"} and row["pm.vbat"] > 3.0 for row in received["battery"])
+    assert all(set(row) == set(layouts["pose"]) for row in received["pose"])
