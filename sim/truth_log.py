@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -12,15 +13,29 @@ from flight.types import VehicleState
 from flightlog.messages import Message, box_edges, cube, cylinder, line_strip
 from flightlog.provenance import git_revision
 from flightlog.recorder import FlightRecorder
-from sim.scene import Box, Scene
+from sim.scene import Box, Scene, Vec3
 from sim.world import SimWorld
 
 BOUNDS_RGBA = (0.2, 0.8, 0.2, 1.0)
+MODEL_RGBA = (0.7, 0.7, 0.75, 0.6)  # a model's parts, seen through
 
 
-def scene_entities(scene: Scene) -> dict[str, dict[str, list[Message]]]:
-    """The scene's solids as cubes and cylinders, and its flyable interior as a wire box."""
-    cubes, cylinders = [], []
+def scene_entities(
+    scene: Scene, model_boxes_m: Sequence[tuple[Vec3, Vec3]] = ()
+) -> dict[str, dict[str, list[Message]]]:
+    """The scene's solids as cubes and cylinders, its models' parts as their bounding
+    boxes (``model_boxes_m``: lower and upper corners), and its flyable interior as a wire
+    box."""
+    cubes = [
+        cube(
+            tuple((lo + hi) / 2 for lo, hi in zip(low, high, strict=True)),
+            tuple(hi - lo for lo, hi in zip(low, high, strict=True)),
+            0.0,
+            MODEL_RGBA,
+        )
+        for low, high in model_boxes_m
+    ]
+    cylinders = []
     for solid in scene.obstacles():
         rgba = solid.color_rgba
         if isinstance(solid, Box):
@@ -42,7 +57,7 @@ def start_flight_log(
     now_s = world.clock.now_s()
     recorder = FlightRecorder(path, {"git_revision": git_revision(), **metadata}, now_s)
     recorder.camera(now_s, camera)
-    recorder.scene(now_s, scene_entities(world.scene))
+    recorder.scene(now_s, scene_entities(world.scene, world.model_boxes_m()))
 
     def record_truth(now_s: float, _: VehicleState) -> None:
         truth = world.pose_source.latest()

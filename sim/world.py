@@ -14,7 +14,7 @@ from flight.types import FullStateSetpoint, VehicleState
 from sim.backends import LockstepClock, SimPoseSource, SimVehicle
 from sim.camera import SimCamera
 from sim.physics import Physics
-from sim.scene import Scene
+from sim.scene import Scene, Vec3
 from sim.scene_build import build_scene
 from sim.vehicle_params import load_vehicle
 
@@ -107,6 +107,17 @@ class SimWorld:
         self.camera = SimCamera(
             self.physics.client, self._profile.camera, self.pose_source.latest, self.clock.now_s
         )
+
+    def model_boxes_m(self) -> list[tuple[Vec3, Vec3]]:
+        """The bounding box (lower, upper corners) of every link of the scene's models."""
+        client = self.physics.client
+        models = self.obstacle_ids[len(self.obstacle_ids) - len(self.scene.assets) :]
+        boxes = []
+        for body_id in models:
+            for link in range(-1, p.getNumJoints(body_id, physicsClientId=client)):
+                low, high = p.getAABB(body_id, link, physicsClientId=client)
+                boxes.append((tuple(low), tuple(high)))
+        return boxes
 
     def check(self, now_s: float, state: VehicleState) -> Outcome | None:
         """Episode check for the loop: ``collided`` after any contact; records clearance."""

@@ -21,6 +21,7 @@ from sim.episode_sampler import draw_episodes
 from sim.room_map import FoundRooms
 from sim.scene_content import scene_dependencies, scene_sha256
 from sim.scene_files import load_scene
+from sim.truth_log import scene_entities
 from sim.world import SimWorld
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -159,3 +160,13 @@ def test_a_hidden_ground_plane_does_not_show_through_the_models_floor(
         rgb, _ = world.camera.render(Pose(0.0, np.array([4.5, 3.5, 1.5]), np.array(down)))
     red = (rgb[..., 0] > 200) & (rgb[..., 1] < 60)
     assert red.any() == visible  # the red plane shows through the coplanar floor only if shown
+
+
+def test_the_flight_log_shows_the_models_parts(lab: Path, tmp_path: Path) -> None:
+    profile = load_sim_profile(DEFAULT_PROFILE)
+    with SimWorld(profile, load_scene(lab), (1.0, 1.0, 1.0)) as world:
+        boxes = world.model_boxes_m()
+        entities = scene_entities(world.scene, boxes)
+    assert len(boxes) == 11  # the lab's links: floor, walls, partition, lintel, ceiling...
+    cubes = entities["obstacles"]["cubes"]
+    assert len(cubes) == 11 and max(c["size"]["x"] for c in cubes) == pytest.approx(6.2, abs=0.01)
