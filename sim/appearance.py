@@ -4,8 +4,9 @@ Domain randomisation for the learned policy's data: every visual part of the sce
 floor included) is repainted with a texture of one of the given kinds (by default the
 *training* style's, ``TRAIN_KINDS``) whose colours are drawn at random, under a random
 tint. ``REPAINT_KINDS`` adds patterns no scene style uses (stripes, mosaic, speckle,
-plaid). The held-out style's texture kinds (``HELD_OUT_KINDS``) and palette are never
-used, so the novel scene stays unseen. Collision geometry is untouched.
+plaid). The held-out styles' texture kinds (``HELD_OUT_KINDS``: the novel style's and
+the wild set's) and palettes are never used, so those scenes stay unseen. Collision
+geometry is untouched.
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ from collections.abc import Sequence
 import numpy as np
 import pybullet as p
 
+from sim.scene_gen_wild import WILD_TEXTURE_KINDS
 from sim.textures import TEXTURE_KINDS, recoloured_texture_file
 
 TRAIN_KINDS = ("checker", "wood", "tiles", "noise")  # the train style's kinds (sim.scene_gen)
-HELD_OUT_KINDS = ("bricks", "dots", "waves")  # the novel style's kinds (sim.scene_gen)
+HELD_OUT_KINDS = ("bricks", "dots", "waves", *WILD_TEXTURE_KINDS)  # novel's and wild's
 REPAINT_KINDS = tuple(kind for kind in TEXTURE_KINDS if kind not in HELD_OUT_KINDS)
 POOL_TEXTURES = 16
 SEEDS_PER_KIND = 256

@@ -18,8 +18,21 @@ SCENES_DIR = Path(__file__).resolve().parent.parent / "configs" / "scenes"
 SCENE_SETS: dict[str, tuple[str, ...]] = {
     "train": ("train_0", "train_1", "train_2", "train_3"),
     "novel": ("novel_0",),
+    "wild": (
+        "wild_0",
+        "wild_1",
+        "wild_2",
+        "wild_3",
+        "wild_4",
+        "wild_5",
+        "wild_6",
+        "wild_7",
+        "wild_8",
+        "wild_9",
+    ),
 }
-"""Named scene sets: ``train`` for learning, ``novel`` held out (other layout and looks)."""
+"""Named scene sets: ``train`` for learning, ``novel`` held out (other layout and looks),
+``wild`` a held-out benchmark in other styles again (:mod:`sim.scene_gen_wild`)."""
 
 
 def scene_set(name: str) -> list[str]:

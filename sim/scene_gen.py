@@ -322,11 +322,11 @@ def named_scene_params(name: str) -> tuple[int, Style]:
     raise ValueError(f"{name!r} is not a scene of a named set")
 
 
-def is_passable(scene: Scene) -> bool:
+def is_passable(scene: Scene, clearance_m: float = CHECK_CLEARANCE_M) -> bool:
     """Whether, at ``CHECK_HEIGHT_M``, every doorway and most of every room connect.
 
     On a ``CHECK_CELL_M`` grid over the interior, a cell is blocked where any obstacle's
-    bounding box, grown by ``CHECK_CLEARANCE_M``, holds its centre at that height;
+    bounding box, grown by ``clearance_m``, holds its centre at that height;
     furniture whose top is ``FLY_OVER_BELOW_M`` below that height is flown over. The
     doorways' cells must be free and connected, and each room must have at least
     ``MIN_REACHABLE_ROOM_FRACTION`` of its free cells in their component.
@@ -336,7 +336,7 @@ def is_passable(scene: Scene) -> bool:
     ys = np.arange(y0 + CHECK_CELL_M / 2, y1, CHECK_CELL_M)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     blocked = np.zeros(gx.shape, dtype=bool)
-    r, z = CHECK_CLEARANCE_M, CHECK_HEIGHT_M
+    r, z = clearance_m, CHECK_HEIGHT_M
     for solid in scene.obstacles():
         low, high = solid.aabb()
         if low[2] <= z + r and high[2] >= z - FLY_OVER_BELOW_M:

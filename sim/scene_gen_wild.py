@@ -4,23 +4,26 @@
 ceiling) of a template whose layout, furniture kinds, palette, texture kinds and
 proportions the train and novel generator (:mod:`sim.scene_gen`) never uses:
 
-    arena: an open motion-capture arena (8-10 m x 6-8 m, 3-4 m ceiling) split in two
+    arena: an open motion-capture arena (8-10 m x 6-8 m, 3.1-4 m ceiling) split in two
         rooms by a free-standing partition with a doorway and a gap at one end; lab
-        tables, flight cases, camera tripods, "net" curtains of thin poles and camera
-        trusses floating at 1.9-2.2 m.
-    flat: a small flat under a 2.3-2.4 m ceiling: 3-4 small rooms either side of a
-        straight hall, 0.85-0.9 m doorways; sofa, bed, wardrobe, kitchen run and island,
-        dining and coffee tables, pendant lamps.
-    warehouse: a long hall (12-14 m, 4.0-4.5 m ceiling) and a dispatch room behind a
-        1.3-1.6 m dock door; tall racks (shelves on posts, crates on top) in rows along
-        the walls and down the middle, overhead beams from wall to wall, stacks of
-        crates and a pallet row, steel columns.
-    office: cubicles (1.2-1.5 m partitions round desks, back to back), a meeting room
-        and a corridor along the front; light panels hung at 2.15-2.35 m, a credenza,
-        filing cabinets, round columns.
-    gym: a hall with rows of round pillars, light bars hanging from the ceiling to
-        1.8-2.2 m, benches, a vaulting box, mats and a hoop, and a lobby along one end
-        with two doorways into the hall.
+        tables, flight cases, camera tripods, "net" curtains of thin poles (a row and an
+        L) and camera trusses floating at 1.9-2.2 m.
+    flat: a small flat under a 2.28-2.38 m ceiling: 3-4 small rooms either side of a
+        hall through the middle that turns into the entry at one end, 0.85-0.9 m
+        doorways; bed, wardrobe, dresser, sofa, ottoman, coffee table, kitchen run
+        (counter and wall cupboards), island, fridge, desk, pendant lamps, coat rack.
+    warehouse: a long hall (10-12 m, 4.0-4.5 m ceiling) and a dispatch room behind one
+        or two 1.3-1.6 m dock doors; tall racks (shelves on posts, crates on top, most
+        filled with goods) in rows along the walls and down the middle, overhead beams from
+        wall to wall at 3.0-3.3 m, stacks of crates, a pallet row, steel columns.
+    office: cubicles (1.2-1.5 m partitions round desks, back to back) in an open plan
+        and a meeting room, a corridor along the front with a passage from it between
+        the two (a T); light panels hung at 2.15-2.35 m, a credenza, filing cabinets,
+        round columns, a coat stand, a water cooler.
+    gym: a hall (10.5-12.5 m x 7.5-8.5 m, 3.2-3.6 m ceiling) with two rows of round
+        pillars, a divider curtain part way across, light bars hanging from the ceiling
+        to 1.8-2.2 m, benches, stacks of mats on trolleys, a vaulting box, mats and a
+        hoop; a lobby along one end with two doorways into the hall.
 
 Each scene's ``rooms`` cover its free space, so every episode category can be drawn:
 ``doorway`` between two rooms, ``over`` a free-standing floor box (0.5 m to 0.8 m below
@@ -40,7 +43,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from sim.scene import (
     Box,
@@ -73,6 +75,7 @@ from sim.scene_gen import (
     _segments,
     _surface,
     _u,
+    is_passable,
 )
 
 WILD_TEMPLATES = ("arena", "flat", "warehouse", "office", "gym")
@@ -93,12 +96,8 @@ WILD_SCENES: dict[str, tuple[str, int]] = {
 }
 """Template and seed of every scene of the ``wild`` set."""
 MAX_ATTEMPTS = 60
-CHECK_HEIGHT_M = 1.0
 CHECK_CLEARANCE_M = 0.3
 """Drone radius 0.07 m + the expert's clearance 0.15 m + 0.08 m slack for the grid."""
-FLY_OVER_BELOW_M = 0.15
-CHECK_CELL_M = 0.1
-MIN_REACHABLE_ROOM_FRACTION = 0.6
 
 _HEADROOM_M = 0.6
 """Free height kept between pieces of furniture one above the other (a lamp over a table)."""
@@ -368,10 +367,10 @@ def _table_maker(kit: _Kit, size: tuple[float, float, float]) -> Callable[[bool]
 
 
 def _box_maker(
-    kit: _Kit, length_m: float, depth_m: float, height_m: float
+    kit: _Kit, length_m: float, depth_m: float, height_m: float, textured: float = 0.3
 ) -> Callable[[bool], _Piece]:
     """A floor box ``length_m`` along x or y."""
-    color, texture = kit.furniture_look()
+    color, texture = kit.furniture_look(textured)
 
     def make(along_x: bool) -> _Piece:
         size_xy = _xy(along_x, length_m, depth_m)
@@ -413,6 +412,31 @@ def _pole_row(kit: _Kit, along_x: bool) -> _Piece:
         return poles
 
     return _Piece(_xy(along_x, length_m, 0.1), (0.0, height_m), build)
+
+
+def _pole_corner(kit: _Kit) -> _Piece:
+    """Two net curtains meeting at a right angle (an L of thin poles)."""
+    rng = kit.rng
+    size = (_u(rng, 1.4, 2.2), _u(rng, 1.4, 2.2))
+    spacing_m = _u(rng, 0.28, 0.36)
+    height_m = _u(rng, 2.0, min(2.4, kit.ceiling_m - 0.5))
+    corner = (float(rng.choice([-1.0, 1.0])), float(rng.choice([-1.0, 1.0])))
+    color = kit.color()
+
+    def build(c: Vec2) -> list[Furniture]:
+        x, y = c[0] + corner[0] * size[0] / 2, c[1] + corner[1] * size[1] / 2
+        bases = {(round(x, 3), round(y, 3))}
+        for axis in (0, 1):
+            for k in range(1, int(size[axis] / spacing_m) + 1):
+                step = -corner[axis] * k * spacing_m
+                bases.add(
+                    (round(x + step, 3), round(y, 3))
+                    if axis == 0
+                    else (round(x, 3), round(y + step, 3))
+                )
+        return [Pole(base, height_m, 0.012, color_rgba=color) for base in sorted(bases)]
+
+    return _Piece(size, (0.0, height_m), build)
 
 
 def _cell_walls(
@@ -465,7 +489,7 @@ def _rect(room: Room) -> Rect:
 def _arena(rng: np.random.Generator, name: str) -> Scene:
     """One big room split by a partition with a doorway and a gap at its free end."""
     width, depth = _u(rng, 8.0, 10.0), _u(rng, 6.0, 8.0)
-    kit = _Kit(rng, _LOOKS["arena"], _u(rng, 3.0, 4.0))
+    kit = _Kit(rng, _LOOKS["arena"], _u(rng, 3.1, 4.0))
     split = round(width * _u(rng, 0.42, 0.58), 2)
     layout = _Layout(
         (
@@ -498,12 +522,12 @@ def _arena(rng: np.random.Generator, name: str) -> Scene:
     gap_y = (length_m - 0.3, depth) if from_south else (0.0, gap_m + 0.3)
     kit.keep_clear((split - 1.2, gap_y[0], split + 1.2, gap_y[1]))  # the way round its end
     regions = [_rect(room) for room in rooms]
+    kit.free(regions, _pole_corner(kit), 0.9, 0.9)  # net curtains
+    kit.free(regions, _pole_row(kit, bool(rng.random() < 0.5)), 0.9, 0.9)
     for _ in range(int(rng.integers(1, 3))):  # camera trusses, to fly under
         truss = _xy(bool(rng.random() < 0.5), _u(rng, 2.4, 3.4), _u(rng, 0.3, 0.4))
         bottom = _u(rng, 1.9, 2.2)
         kit.free(regions, _hung_box(kit, truss, bottom, round(bottom + 0.45, 2)), 0.8, 0.8)
-    for _ in range(2):  # net curtains
-        kit.free(regions, _pole_row(kit, bool(rng.random() < 0.5)), 0.9, 0.9)
     for _ in range(int(rng.integers(1, 3))):  # flight cases, to fly over
         case = _xy(bool(rng.random() < 0.5), _u(rng, 1.6, 2.2), _u(rng, 0.55, 0.75))
         kit.free(regions, _floor_box(kit, case, _u(rng, 0.6, 0.9)), 0.9, 0.9)
@@ -517,34 +541,41 @@ def _arena(rng: np.random.Generator, name: str) -> Scene:
 
 
 def _flat(rng: np.random.Generator, name: str) -> Scene:
-    """Kitchen and bedroom on one side of a straight hall, a living room (and a study)
-    on the other, all opening onto the hall through narrow doorways."""
-    kit = _Kit(rng, _LOOKS["flat"], _u(rng, 2.3, 2.4))
-    length, hall_m = _u(rng, 6.6, 8.2), _u(rng, 1.3, 1.5)
+    """Kitchen and bedroom on one side of a hall through the middle, a living room (and
+    a study) on the other, all opening onto it through narrow doorways; at one end the
+    hall turns into the entry, which runs to the outer wall."""
+    kit = _Kit(rng, _LOOKS["flat"], _u(rng, 2.28, 2.38))
+    length, hall_m = _u(rng, 7.0, 8.6), _u(rng, 1.3, 1.5)
     south, north = _u(rng, 3.2, 3.8), _u(rng, 3.2, 3.8)
     hall_y, top = round(south + hall_m, 2), round(south + hall_m + north, 2)
     cut = round(length * _u(rng, 0.42, 0.58), 2)
+    west = bool(rng.random() < 0.5)  # the entry at the low-x end
+    entry = (0.0, round(hall_m, 2)) if west else (round(length - hall_m, 2), length)
+    rooms_x = (entry[1], length) if west else (0.0, entry[0])
     cells = [
         _Cell("kitchen", "room", (0.0, 0.0, cut, south)),
         _Cell("bedroom", "room", (cut, 0.0, length, south)),
         _Cell("hall", "corridor", (0.0, south, length, hall_y)),
+        _Cell("entry", "corridor", (entry[0], hall_y, entry[1], top)),
     ]
     doors = [("kitchen", "hall", 1), ("bedroom", "hall", 1), ("living", "hall", 1)]
-    if rng.random() < 0.5:
-        cells.append(_Cell("living", "room", (0.0, hall_y, length, top)))
+    if rng.random() < 0.4:
+        cells.append(_Cell("living", "room", (rooms_x[0], hall_y, rooms_x[1], top)))
     else:
-        cut = round(length * _u(rng, 0.4, 0.6), 2)
+        cut = round(rooms_x[0] + (rooms_x[1] - rooms_x[0]) * _u(rng, 0.42, 0.58), 2)
         cells += [
-            _Cell("living", "room", (0.0, hall_y, cut, top)),
-            _Cell("study", "room", (cut, hall_y, length, top)),
+            _Cell("living", "room", (rooms_x[0], hall_y, cut, top)),
+            _Cell("study", "room", (cut, hall_y, rooms_x[1], top)),
         ]
         doors.append(("study", "hall" if rng.random() < 0.5 else "living", 1))
-    layout = _Layout(tuple(cells), frozenset(), tuple((a, b) for a, b, _ in doors))
+    legs = frozenset({frozenset({"hall", "entry"})})
+    layout = _Layout(tuple(cells), legs, tuple((a, b) for a, b, _ in doors))
     walls, rooms = _cell_walls(kit, layout, 0.1, doors, (0.85, 0.9), (2.0, 2.05))
     furnish = {
         "kitchen": _kitchen,
         "bedroom": _bedroom,
         "hall": _hall,
+        "entry": _entry,
         "living": _living,
         "study": _study,
     }
@@ -586,7 +617,7 @@ def _kitchen(kit: _Kit, region: Rect) -> None:
     kit.against_wall([region], kitchen_run, 0.6)
     kit.against_wall([region], _box_maker(kit, 0.65, 0.65, _u(rng, 1.75, 1.9)), 0.6)  # fridge
     island = _xy(bool(rng.random() < 0.5), _u(rng, 1.4, 1.8), _u(rng, 0.7, 0.9))
-    placed = kit.free([region], _floor_box(kit, island, _u(rng, 0.88, 0.95)), 0.7, 0.8)
+    placed = kit.free([region], _floor_box(kit, island, _u(rng, 0.88, 0.95)), 0.6, 0.85)
     if not placed:
         size = (_u(rng, 1.1, 1.4), _u(rng, 0.7, 0.8), 0.74)
         kit.free([region], _table_maker(kit, size)(bool(rng.random() < 0.5)), 0.6, 0.6)
@@ -599,41 +630,43 @@ def _bedroom(kit: _Kit, region: Rect) -> None:
     rng = kit.rng
     width_m, height_m = _u(rng, 1.4, 1.6), _u(rng, 0.55, 0.65)
     x0, y0, x1, y1 = region
-    color, texture = kit.furniture_look(0.6)
+    bed = _box_maker(kit, 2.0, width_m, height_m, 0.6)
     ways = [(True, int(rng.choice([0, 1]))), (False, 2)]  # the hall is on the high-y side
     for k in rng.permutation(2):
         along_x, side = ways[int(k)]
-        size = (*_xy(along_x, 2.0, width_m), height_m)
-        bed = _Piece(
-            size[:2],
-            (0.0, height_m),
-            lambda c, size=size: [Box((c[0], c[1], size[2] / 2), size, color, texture=texture)],
-        )
-        spot = (x0, y0 + 0.7, x1, y1 - 0.7) if along_x else (x0 + 0.7, y0, x1 - 0.7, y1)
-        if kit.put(spot, bed, 0.6, side):
+        spot = (x0, y0 + 0.9, x1, y1 - 0.9) if along_x else (x0 + 0.9, y0, x1 - 0.9, y1)
+        if kit.put(spot, bed(along_x), 0.6, side):
             break
     kit.against_wall([region], _box_maker(kit, _u(rng, 1.0, 1.6), 0.6, _u(rng, 1.9, 2.05)), 0.6)
     kit.against_wall([region], _box_maker(kit, _u(rng, 0.9, 1.2), 0.45, _u(rng, 0.75, 0.85)), 0.6)
 
 
 def _living(kit: _Kit, region: Rect) -> None:
-    """A sofa standing free (seat and back), a low table, a TV stand, a lamp or two."""
+    """A sofa (seat and back) against a wall, a low table and an ottoman standing free, a
+    TV stand, a floor lamp and a pendant."""
     rng = kit.rng
-    along_x = bool(rng.random() < 0.5)
     length_m, seat_color = _u(rng, 1.8, 2.2), kit.color()
     back_m = _u(rng, 0.8, 0.9)
-    flip = 1.0 if rng.random() < 0.5 else -1.0
 
-    def sofa(c: Vec2) -> list[Furniture]:
-        back = (c[0], c[1] + flip * 0.35) if along_x else (c[0] + flip * 0.35, c[1])
-        return [
-            Box((c[0], c[1], 0.22), (*_xy(along_x, length_m, 0.9), 0.44), seat_color),
-            Box((*back, back_m / 2), (*_xy(along_x, length_m, 0.2), back_m), seat_color),
-        ]
+    def sofa(along_x: bool) -> _Piece:
+        def build(c: Vec2) -> list[Furniture]:
+            x0, y0, x1, y1 = region  # the back on the wall's side
+            if along_x:
+                back = (c[0], c[1] + (-0.35 if c[1] < (y0 + y1) / 2 else 0.35))
+            else:
+                back = (c[0] + (-0.35 if c[0] < (x0 + x1) / 2 else 0.35), c[1])
+            return [
+                Box((c[0], c[1], 0.22), (*_xy(along_x, length_m, 0.9), 0.44), seat_color),
+                Box((*back, back_m / 2), (*_xy(along_x, length_m, 0.2), back_m), seat_color),
+            ]
 
-    kit.free([region], _Piece(_xy(along_x, length_m, 0.9), (0.0, back_m), sofa), 0.7, 0.8)
+        return _Piece(_xy(along_x, length_m, 0.9), (0.0, back_m), build)
+
+    kit.against_wall([region], sofa, 0.6)
     table = (_u(rng, 0.9, 1.2), _u(rng, 0.5, 0.6), _u(rng, 0.4, 0.48))
-    kit.free([region], _table_maker(kit, table)(along_x), 0.6, 0.7)
+    kit.free([region], _table_maker(kit, table)(bool(rng.random() < 0.5)), 0.6, 0.7)
+    ottoman = _xy(bool(rng.random() < 0.5), _u(rng, 1.0, 1.3), _u(rng, 0.5, 0.6))
+    kit.free([region], _floor_box(kit, ottoman, _u(rng, 0.6, 0.7), 0.6), 0.6, 0.9)  # fly over
     kit.against_wall([region], _box_maker(kit, _u(rng, 1.2, 1.8), 0.4, _u(rng, 0.45, 0.55)), 0.6)
     kit.free([region], _pole(kit, _u(rng, 1.5, 1.65), 3, 0.15, 0.015), 0.6, 0.3)  # floor lamp
     _pendant(kit, region)
@@ -644,34 +677,36 @@ def _study(kit: _Kit, region: Rect) -> None:
     desk = (_u(rng, 1.2, 1.5), _u(rng, 0.6, 0.7), _u(rng, 0.72, 0.76))
     kit.against_wall([region], _table_maker(kit, desk), 0.6)
     kit.against_wall([region], _box_maker(kit, _u(rng, 0.8, 1.2), 0.35, _u(rng, 1.7, 1.95)), 0.6)
-    kit.free([region], _floor_box(kit, (0.8, 0.8), _u(rng, 0.75, 0.85), 0.6), 0.6, 0.6)  # chair
+    kit.free([region], _floor_box(kit, (0.8, 0.8), _u(rng, 0.75, 0.85), 0.6), 0.6, 0.9)  # chair
     _pendant(kit, region)
 
 
 def _hall(kit: _Kit, region: Rect) -> None:
-    """A coat rack in a corner and a low shoe cabinet."""
-    rng = kit.rng
-    x0, y0, x1, y1 = region
-    end = (x0, y0, x0 + 0.7, y1) if rng.random() < 0.5 else (x1 - 0.7, y0, x1, y1)
-    kit.put(end, _pole(kit, _u(rng, 1.7, 1.8), 4, 0.25, 0.015), 0.3, int(rng.choice([2, 3])))
-    kit.against_wall([region], _box_maker(kit, _u(rng, 0.7, 1.0), 0.32, 0.45), 0.6)
+    """A low shoe cabinet."""
+    kit.against_wall([region], _box_maker(kit, _u(kit.rng, 0.7, 1.0), 0.32, 0.45), 0.6)
+
+
+def _entry(kit: _Kit, region: Rect) -> None:
+    """A coat rack at the end by the outer wall."""
+    rack = _pole(kit, _u(kit.rng, 1.7, 1.8), 4, 0.25, 0.015)
+    kit.put(region, rack, 0.3, 3)
 
 
 def _warehouse(rng: np.random.Generator, name: str) -> Scene:
     """A long hall of racks under beams, crates and a pallet row, and a dispatch room."""
     kit = _Kit(rng, _LOOKS["warehouse"], _u(rng, 4.0, 4.5))
-    length, width, dispatch = _u(rng, 12.0, 14.0), _u(rng, 6.5, 7.5), _u(rng, 2.6, 3.2)
+    length, width, dispatch = _u(rng, 13.0, 15.0), _u(rng, 6.8, 7.6), _u(rng, 2.6, 3.2)
     layout = _Layout(
         (
-            _Cell("dispatch", "room", (0.0, 0.0, dispatch, width)),
             _Cell("hall", "room", (dispatch, 0.0, length, width)),
+            _Cell("dispatch", "room", (0.0, 0.0, dispatch, width)),
         ),
         frozenset(),
         (("dispatch", "hall"),),
     )
     doors = [("dispatch", "hall", 1 if rng.random() < 0.5 else 2)]
     walls, rooms = _cell_walls(kit, layout, 0.25, doors, (1.3, 1.6), (2.4, 2.8))
-    office, hall = (_rect(room) for room in rooms)
+    hall, office = (_rect(room) for room in rooms)
     x0, y0, x1, y1 = hall
     beam_bottom = _u(rng, 3.0, 3.3)
     beams = int(rng.integers(2, 4))
@@ -688,11 +723,11 @@ def _warehouse(rng: np.random.Generator, name: str) -> Scene:
         if kit.fits(rect, beam.z_m, 0.0):
             kit.claim(rect, beam.z_m, beam.build((x, (y0 + y1) / 2)))
     _racks(kit, hall)
+    pallets = _xy(bool(rng.random() < 0.3), _u(rng, 2.0, 2.6), _u(rng, 0.9, 1.2))
+    kit.free([hall], _floor_box(kit, pallets, _u(rng, 0.7, 0.95)), 0.9, 0.9)  # to fly over
     for _ in range(int(rng.integers(2, 4))):  # stacks of crates
         crates = (_u(rng, 1.0, 1.3), _u(rng, 0.8, 1.2), round(0.5 * int(rng.integers(2, 4)), 2))
         kit.against_wall([hall, office], _box_maker(kit, *crates), 0.8)
-    pallets = _xy(bool(rng.random() < 0.3), _u(rng, 2.0, 2.6), _u(rng, 0.9, 1.2))
-    kit.free([hall], _floor_box(kit, pallets, _u(rng, 0.7, 0.95)), 0.9, 0.9)  # to fly over
     for _ in range(2):
         column = _Piece((0.4, 0.4), (0.0, kit.ceiling_m), _column(kit))
         kit.free([hall], column, 0.9, 1.0)
@@ -710,14 +745,14 @@ def _column(kit: _Kit) -> Callable[[Vec2], list[Furniture]]:
 
 def _racks(kit: _Kit, hall: Rect) -> None:
     """Rows of racks (shelves on posts) along the long walls and, where the hall is wide
-    enough, down its middle; crates stand on some of them."""
+    enough, down its middle; crates stand on some of them, goods fill most."""
     rng = kit.rng
     x0, y0, x1, y1 = hall
-    depth_m, top_m, rack_m = _u(rng, 0.8, 1.0), _u(rng, 1.9, 2.2), _u(rng, 2.2, 2.8)
-    count = min(3, int((x1 - x0 - 1.6 - 3.5) / (rack_m + 0.1)))
+    depth_m, top_m, rack_m = _u(rng, 0.8, 1.0), _u(rng, 1.9, 2.2), _u(rng, 1.8, 2.4)
+    count = min(4, int((x1 - x0 - 1.6 - 2.8) / (rack_m + 0.1)))
     start = x0 + _u(rng, 1.4, 1.8)
     rows = [y0 + depth_m / 2, y1 - depth_m / 2]
-    if y1 - y0 >= 6.4:
+    if y1 - y0 >= 6.5:
         rows.append(round((y0 + y1) / 2 + _u(rng, -0.2, 0.2), 3))
     color, texture = kit.surface(kit.look.furniture_kinds, 0.2)
     for y in rows:
@@ -731,31 +766,40 @@ def _racks(kit: _Kit, hall: Rect) -> None:
                 size = (_u(rng, 0.8, 1.2), round(depth_m - 0.1, 2), _u(rng, 0.4, 0.55))
                 cx = round(x + _u(rng, -0.5, 0.5) * (rack_m - size[0]), 3)
                 parts.append(Box((cx, y, top_m + size[2] / 2), size, kit.color()))
+            if rng.random() < 0.75:  # goods filling the bay up to just under the slab
+                size = (round(rack_m - 0.3, 2), round(depth_m - 0.1, 2), round(top_m - 0.35, 2))
+                parts.append(Box((x, y, size[2] / 2), size, kit.color()))
             z_m = (0.0, top_m + 0.55)
             if kit.fits(rect, z_m, 0.0, headroom_m=0.2):
                 kit.claim(rect, z_m, parts)
 
 
-def _office(rng: np.random.Generator, name: str) -> Scene:
-    """Open-plan cubicles and a meeting room behind a corridor along the front."""
-    kit = _Kit(rng, _LOOKS["office"], _u(rng, 3.0, 3.3))
-    length, front, depth = _u(rng, 11.0, 13.0), _u(rng, 1.6, 1.9), _u(rng, 6.4, 7.2)
-    meeting, top = _u(rng, 3.0, 3.5), round(front + depth, 2)
+def _office(rng: np.random.Generator, name: str) -> Scene | None:
+    """Open-plan cubicles and a meeting room behind a corridor along the front, with a
+    passage from it between the two (a T)."""
+    kit = _Kit(rng, _LOOKS["office"], _u(rng, 3.05, 3.3))
+    length, front, depth = _u(rng, 13.0, 15.0), _u(rng, 1.6, 1.9), _u(rng, 6.4, 7.2)
+    meeting, passage, top = _u(rng, 3.0, 3.5), _u(rng, 1.5, 1.7), round(front + depth, 2)
+    x0, x1 = round(length - meeting - passage, 2), round(length - meeting, 2)
     layout = _Layout(
         (
+            _Cell("open_plan", "room", (0.0, front, x0, top)),
+            _Cell("meeting", "room", (x1, front, length, top)),
             _Cell("corridor", "corridor", (0.0, 0.0, length, front)),
-            _Cell("open_plan", "room", (0.0, front, round(length - meeting, 2), top)),
-            _Cell("meeting", "room", (round(length - meeting, 2), front, length, top)),
+            _Cell("passage", "corridor", (x0, front, x1, top)),
         ),
-        frozenset(),
-        (("open_plan", "corridor"), ("meeting", "corridor"), ("open_plan", "meeting")),
+        frozenset({frozenset({"corridor", "passage"})}),
+        (("open_plan", "corridor"), ("open_plan", "passage"), ("meeting", "passage")),
     )
-    doors = [("open_plan", "corridor", 2), ("meeting", "corridor", 1)]
+    doors = [("open_plan", "corridor", 1 if rng.random() < 0.5 else 2)]
+    doors += [("open_plan", "passage", 1), ("meeting", "passage", 1)]
     if rng.random() < 0.5:
-        doors.append(("open_plan", "meeting", 1))
+        doors.append(("meeting", "corridor", 1))
     walls, rooms = _cell_walls(kit, layout, 0.14, doors, (0.9, 1.0), (2.05, 2.2))
-    corridor, open_plan, meeting_room = (_rect(room) for room in rooms)
+    open_plan, meeting_room, corridor, _ = (_rect(room) for room in rooms)
     partitions = _cubicles(kit, open_plan)
+    if not partitions:
+        return None
     for _ in range(int(rng.integers(2, 4))):  # light panels, to fly under
         panel = _xy(bool(rng.random() < 0.5), _u(rng, 1.4, 2.0), _u(rng, 0.3, 0.4))
         bottom = _u(rng, 2.15, 2.35)
@@ -777,15 +821,16 @@ def _office(rng: np.random.Generator, name: str) -> Scene:
 
 
 def _cubicles(kit: _Kit, region: Rect) -> list[Wall]:
-    """Two rows of cubicles back to back: a spine, side panels across it and a desk in
-    each, their fronts open."""
+    """Two rows of cubicles back to back at one end of ``region``: a spine, side panels
+    across it and a desk in each, their fronts open; 2.2 m or more left at the other end."""
     rng = kit.rng
     x0, y0, x1, y1 = region
     cell_m, deep_m, high_m, thick = _u(rng, 1.6, 1.8), _u(rng, 1.4, 1.6), _u(rng, 1.2, 1.5), 0.06
-    count = min(3, int((x1 - x0 - 2.8) / cell_m))
-    xs = (x0 + 1.4, x1 - 1.4 - count * cell_m)
+    count = min(3, int((x1 - x0 - 2.8 - 2.2) / cell_m))
+    at_left = bool(rng.random() < 0.5)
+    xs = (x0 + 1.4, x0 + 1.7) if at_left else (x1 - 1.7 - count * cell_m, x1 - 1.4 - count * cell_m)
     ys = (y0 + 1.45 + deep_m, y1 - 1.1 - deep_m)
-    if count < 1 or xs[1] < xs[0] or ys[1] < ys[0]:
+    if count < 1 or ys[1] < ys[0]:
         return []
     for _ in range(_PLACE_TRIES):
         left, spine = _u(rng, *xs), _u(rng, *ys)
@@ -836,14 +881,14 @@ def _gym(rng: np.random.Generator, name: str) -> Scene:
     lobby, length, width = _u(rng, 1.8, 2.2), _u(rng, 10.5, 12.5), _u(rng, 7.5, 8.5)
     layout = _Layout(
         (
-            _Cell("lobby", "corridor", (0.0, 0.0, lobby, width)),
             _Cell("hall", "room", (lobby, 0.0, round(lobby + length, 2), width)),
+            _Cell("lobby", "room", (0.0, 0.0, lobby, width)),
         ),
         frozenset(),
         (("hall", "lobby"),),
     )
     walls, rooms = _cell_walls(kit, layout, 0.2, [("hall", "lobby", 2)], (1.1, 1.4), (2.1, 2.3))
-    lobby_room, hall = (_rect(room) for room in rooms)
+    hall, lobby_room = (_rect(room) for room in rooms)
     x0, y0, x1, y1 = hall
     per_row = int(rng.integers(3, 5))
     step = (x1 - x0) / per_row
@@ -860,7 +905,8 @@ def _gym(rng: np.random.Generator, name: str) -> Scene:
                     (0.0, kit.ceiling_m),
                     [Pillar((x, y), radius_m, kit.ceiling_m, color, texture)],
                 )
-    lamp_rows = [0.5] + ([1 / 6, 5 / 6] if rng.random() < 0.5 else [])
+    curtain = _divider(kit, hall, [round(x0 + k * step, 3) for k in range(1, per_row)])
+    lamp_rows = (1 / 6, 0.5, 5 / 6)
     bar_m, bottom = _u(rng, 1.2, 1.6), _u(rng, 1.8, 2.2)
     for fraction in lamp_rows:  # light bars between the pillars, to fly under
         y = round(y0 + fraction * (y1 - y0), 3)
@@ -873,16 +919,37 @@ def _gym(rng: np.random.Generator, name: str) -> Scene:
     for _ in range(int(rng.integers(2, 4))):  # benches
         bench = _box_maker(kit, _u(rng, 1.8, 2.4), _u(rng, 0.35, 0.42), _u(rng, 0.52, 0.58))
         kit.against_wall([hall], bench, 0.8)
+    for _ in range(int(rng.integers(1, 3))):  # stacked mats on trolleys
+        stack = _xy(bool(rng.random() < 0.5), _u(rng, 1.6, 2.4), _u(rng, 0.8, 1.0))
+        kit.free([hall], _floor_box(kit, stack, _u(rng, 1.6, 2.0), 0.6), 0.7, 0.8)
     vault = _xy(bool(rng.random() < 0.5), _u(rng, 1.2, 1.6), _u(rng, 0.6, 0.8))
-    kit.free([hall], _floor_box(kit, vault, _u(rng, 0.9, 1.15), 0.6), 0.9, 1.0)  # to fly over
+    kit.free([hall], _floor_box(kit, vault, _u(rng, 0.9, 1.15), 0.6), 0.8, 0.9)  # to fly over
     for _ in range(int(rng.integers(1, 3))):  # mats
         mat = _xy(bool(rng.random() < 0.5), _u(rng, 1.6, 2.0), _u(rng, 0.9, 1.2))
-        kit.free([hall], _floor_box(kit, mat, _u(rng, 0.06, 0.1), 0.6), 0.6, 0.6)
+        kit.free([hall], _floor_box(kit, mat, _u(rng, 0.06, 0.1), 0.6), 0.3, 0.3)
     kit.put((x0, y0 + 1.5, x1, y1 - 1.5), _hoop(kit), 0.6, 1)
     bench = _box_maker(kit, _u(rng, 1.4, 2.0), 0.4, 0.45)
     kit.put(lobby_room, bench(False), 0.6, 0)
     kit.put(lobby_room, _box_maker(kit, _u(rng, 1.2, 1.8), 0.45, 1.9)(False), 0.6, 0)  # lockers
-    return kit.scene(name, walls, rooms)
+    return kit.scene(name, [*walls, *curtain], rooms)
+
+
+def _divider(kit: _Kit, hall: Rect, xs: Sequence[float]) -> list[Wall]:
+    """A divider curtain across the hall at one of ``xs``, from a long wall to 40-55 % of
+    the way across (none where it would not fit)."""
+    rng = kit.rng
+    _, y0, _, y1 = hall
+    reach = round((y1 - y0) * _u(rng, 0.4, 0.55), 2)
+    south = bool(rng.random() < 0.5)
+    start, end = (y0 - 0.05, y0 + reach) if south else (y1 + 0.05, y1 - reach)
+    color = kit.color()
+    for i in rng.permutation(len(xs)):
+        x = xs[int(i)]
+        rect = (x - 0.02, min(start, end), x + 0.02, max(start, end))
+        if kit.fits(rect, (0.0, kit.ceiling_m), 0.3):
+            kit.claim(rect, (0.0, kit.ceiling_m), [])
+            return [Wall((x, round(start, 3)), (x, round(end, 3)), kit.ceiling_m, 0.04, color)]
+    return []
 
 
 def _hoop(kit: _Kit) -> _Piece:
@@ -898,7 +965,7 @@ def _hoop(kit: _Kit) -> _Piece:
     )
 
 
-_TEMPLATES: dict[str, Callable[[np.random.Generator, str], Scene]] = {
+_TEMPLATES: dict[str, Callable[[np.random.Generator, str], Scene | None]] = {
     "arena": _arena,
     "flat": _flat,
     "warehouse": _warehouse,
@@ -920,7 +987,7 @@ def generate_wild_scene(template: str, seed: int, name: str | None = None) -> Sc
     rng = np.random.default_rng([seed, WILD_TEMPLATES.index(template), 7])
     for _ in range(MAX_ATTEMPTS):
         scene = _TEMPLATES[template](rng, name or f"{template}-{seed}")
-        if offers_every_category(scene) and is_reachable(scene):
+        if scene is not None and offers_every_category(scene) and is_reachable(scene):
             return scene
     raise RuntimeError(f"no passable {template} scene for seed {seed} in {MAX_ATTEMPTS} draws")
 
@@ -944,63 +1011,50 @@ def offers_every_category(scene: Scene) -> bool:
     high to 0.8 m below the ceiling), a box to fly under (its bottom above 0.4 m, at
     least 0.4 m deep) and a pillar or pole to fly round."""
     ceiling_m = scene.interior_bounds()[1][2]
+    solids = [solid.aabb() for solid in scene.obstacles()]
     over = under = False
     for box in scene.boxes:
         (_, _, low), (_, _, high) = box.aabb()
-        if _straddled(box, scene.rooms):
-            over |= low < 0.05 and 0.5 < high < ceiling_m - 0.8
-            under |= low > 0.4 and min(high, ceiling_m) - low >= 0.4
+        if low < 0.05 and 0.5 < high < ceiling_m - 0.8:
+            over |= _straddled(box, scene.rooms, solids, (0.4, high))
+        if low > 0.4 and min(high, ceiling_m) - low >= 0.4:
+            under |= _straddled(box, scene.rooms, solids, (low, min(high, ceiling_m)))
     doorway = bool(scene.doorways()) and len(scene.rooms) >= 2
     return over and under and doorway and bool(scene.pillars or scene.poles)
 
 
-def _straddled(box: Box, rooms: Sequence[Room]) -> bool:
-    """Whether a room holds the box's footprint grown by 0.8 m across its long side (where
-    an over or under episode's ends stand)."""
+def _straddled(
+    box: Box,
+    rooms: Sequence[Room],
+    solids: Sequence[tuple[tuple[float, ...], tuple[float, ...]]],
+    z_m: tuple[float, float],
+) -> bool:
+    """Whether an over or under episode's ends can stand across the box's long side: one
+    room holds the 0.8 m beyond both long sides along the middle metre (and 0.35 m more
+    to either hand), and nothing else stands there at heights ``z_m``."""
     (x0, y0, _), (x1, y1, _) = box.aabb()
-    grow = (0.0, 0.8) if x1 - x0 >= y1 - y0 else (0.8, 0.0)
-    lo, hi = (x0 - grow[0], y0 - grow[1]), (x1 + grow[0], y1 + grow[1])
-    return any(room.contains(lo) and room.contains(hi) for room in rooms)
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    if x1 - x0 >= y1 - y0:  # the ends stand beyond its low-y and high-y sides
+        half = min(x1 - x0, 1.0) / 2 + 0.35
+        strips = [(cx - half, y0 - 0.8, cx + half, y0), (cx - half, y1, cx + half, y1 + 0.8)]
+    else:
+        half = min(y1 - y0, 1.0) / 2 + 0.35
+        strips = [(x0 - 0.8, cy - half, x0, cy + half), (x1, cy - half, x1 + 0.8, cy + half)]
+    corners = [corner for strip in strips for corner in (strip[:2], strip[2:])]
+    if not any(all(room.contains(corner) for corner in corners) for room in rooms):
+        return False
+    own = (x0, y0, x1, y1)
+    return not any(
+        _overlap(strip, (lo[0], lo[1], hi[0], hi[1]))
+        and lo[2] < z_m[1]
+        and hi[2] > z_m[0]
+        and not _overlap(_grow(own, -0.01), (lo[0], lo[1], hi[0], hi[1]))
+        for strip in strips
+        for lo, hi in solids
+    )
 
 
 def is_reachable(scene: Scene) -> bool:
-    """Whether, at ``CHECK_HEIGHT_M``, every doorway and most of every room connect.
-
-    As :func:`sim.scene_gen.is_passable`, with ``CHECK_CLEARANCE_M`` (the wild scenes'
-    doorways are narrower): on a ``CHECK_CELL_M`` grid a cell is blocked where an
-    obstacle's bounding box, grown by the clearance, holds it (furniture
-    ``FLY_OVER_BELOW_M`` below that height is flown over); the doorways' cells must be
-    free and connected, and hold ``MIN_REACHABLE_ROOM_FRACTION`` of every room's free cells.
-    """
-    (x0, y0, _), (x1, y1, _) = scene.interior_bounds()
-    xs = np.arange(x0 + CHECK_CELL_M / 2, x1, CHECK_CELL_M)
-    ys = np.arange(y0 + CHECK_CELL_M / 2, y1, CHECK_CELL_M)
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    blocked = np.zeros(gx.shape, dtype=bool)
-    r, z = CHECK_CLEARANCE_M, CHECK_HEIGHT_M
-    for solid in scene.obstacles():
-        low, high = solid.aabb()
-        if low[2] <= z + r and high[2] >= z - FLY_OVER_BELOW_M:
-            blocked |= (
-                (gx >= low[0] - r) & (gx <= high[0] + r) & (gy >= low[1] - r) & (gy <= high[1] + r)
-            )
-    labels, _ = ndimage.label(~blocked)
-    doors = set()
-    for door in scene.doorways():
-        i = int(np.argmin(np.abs(xs - door.center_xy_m[0])))
-        j = int(np.argmin(np.abs(ys - door.center_xy_m[1])))
-        doors.add(int(labels[i, j]))
-    if len(doors) != 1 or 0 in doors:
-        return False
-    (component,) = doors
-    for room in scene.rooms:
-        inside = (
-            (gx >= room.min_xy_m[0])
-            & (gx <= room.max_xy_m[0])
-            & (gy >= room.min_xy_m[1])
-            & (gy <= room.max_xy_m[1])
-            & ~blocked
-        )
-        if not inside.any() or (labels[inside] == component).mean() < MIN_REACHABLE_ROOM_FRACTION:
-            return False
-    return True
+    """:func:`sim.scene_gen.is_passable` with ``CHECK_CLEARANCE_M`` (the wild scenes'
+    doorways are narrower than the generated styles')."""
+    return is_passable(scene, CHECK_CLEARANCE_M)

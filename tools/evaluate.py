@@ -247,7 +247,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--scenes",
         nargs="+",
         default=["novel"],
-        help="scene sets (train, novel), scene names or YAML paths",
+        help="scene sets (train, novel, wild), scene names or YAML paths",
     )
     parser.add_argument("--episodes", type=at_least(1), default=200, help="episodes in all")
     parser.add_argument(

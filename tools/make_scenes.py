@@ -2,7 +2,8 @@
 
 Writes ``configs/scenes/<name>.yaml`` for every scene of every set in
 :data:`sim.scene_files.SCENE_SETS`, each from its fixed seed and its set's style
-(:func:`sim.scene_gen.named_scene_params`). With ``--extra FIRST LAST --out DIR`` it
+(:func:`sim.scene_gen.named_scene_params`), or for the ``wild`` set its template
+(:data:`sim.scene_gen_wild.WILD_SCENES`). With ``--extra FIRST LAST --out DIR`` it
 writes more training scenes instead, ``DIR/extra_I.yaml`` from seed ``100 + I`` for
 each I from FIRST to LAST (more scene variety for ``tools.datagen``), in the train style
 or, with ``--style enfilade``, as ``DIR/enfilade_I.yaml`` in the enfilade style.
@@ -10,11 +11,14 @@ or, with ``--style enfilade``, as ``DIR/enfilade_I.yaml`` in the enfilade style.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 from flight.cli import ArgumentParser
 from sim.scene_files import SCENE_SETS, SCENES_DIR
 from sim.scene_gen import generated_yaml, named_scene_params
+from sim.scene_gen_wild import WILD_SCENES, wild_yaml
 
 EXTRA_SEED_BASE = 100
 """``extra_I`` is generated from seed ``EXTRA_SEED_BASE + I`` (the train set uses 100-103)."""
@@ -39,27 +43,32 @@ def main(argv: list[str] | None = None) -> int:
         help="style of the --extra scenes (never the held-out novel style)",
     )
     args = parser.parse_args(argv)
+    jobs: list[tuple[Path, str, Callable[[], str]]] = []
     if args.extra is None:
-        jobs = [
-            (SCENES_DIR / f"{name}.yaml", *named_scene_params(name), name)
-            for names in SCENE_SETS.values()
-            for name in names
-        ]
+        for name in (name for names in SCENE_SETS.values() for name in names):
+            path = SCENES_DIR / f"{name}.yaml"
+            if name in WILD_SCENES:
+                template, seed = WILD_SCENES[name]
+                jobs.append((path, f"seed {seed}, template {template}", partial(wild_yaml, name)))
+            else:
+                seed, style = named_scene_params(name)
+                make = partial(generated_yaml, seed, style, name)
+                jobs.append((path, f"seed {seed}, style {style}", make))
     else:
         first, last = args.extra
         if args.out is None or not 4 <= first <= last:
             parser.error("--extra FIRST LAST needs --out DIR and 4 <= FIRST <= LAST")
         args.out.mkdir(parents=True, exist_ok=True)
         prefix = "extra" if args.style == "train" else args.style
-        jobs = [
-            (args.out / f"{prefix}_{i}.yaml", EXTRA_SEED_BASE + i, args.style, f"{prefix}_{i}")
-            for i in range(first, last + 1)
-        ]
-    for path, seed, style, name in jobs:
-        text = generated_yaml(seed, style, name)
+        for i in range(first, last + 1):
+            seed, name = EXTRA_SEED_BASE + i, f"{prefix}_{i}"
+            make = partial(generated_yaml, seed, args.style, name)
+            jobs.append((args.out / f"{name}.yaml", f"seed {seed}, style {args.style}", make))
+    for path, how, write in jobs:
+        text = write()
         changed = not path.exists() or path.read_text() != text
         path.write_text(text)
-        print(f"{path}: {'written' if changed else 'unchanged'} (seed {seed}, style {style})")
+        print(f"{path}: {'written' if changed else 'unchanged'} ({how})")
     return 0
 
 

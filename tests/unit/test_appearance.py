@@ -9,6 +9,7 @@ from flight.sim_profile import load_sim_profile
 from sim.appearance import HELD_OUT_KINDS, REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
 from sim.scene_files import load_scene
 from sim.scene_gen import STYLES
+from sim.scene_gen_wild import WILD_TEXTURE_KINDS
 from sim.textures import render_recoloured_texture, render_texture
 from sim.world import SimWorld
 
@@ -21,9 +22,9 @@ def test_repainting_uses_only_the_training_style_kinds() -> None:
         return {kind for name in names for kind in getattr(look, name)}
 
     assert set(TRAIN_KINDS) == kinds(train)
-    assert set(HELD_OUT_KINDS) == kinds(novel)
+    assert set(HELD_OUT_KINDS) == kinds(novel) | set(WILD_TEXTURE_KINDS)  # novel's and wild's
     assert set(TRAIN_KINDS) < set(REPAINT_KINDS)
-    assert not set(REPAINT_KINDS) & kinds(novel)
+    assert not set(REPAINT_KINDS) & set(HELD_OUT_KINDS)
 
 
 def test_a_held_out_or_unknown_kind_is_refused() -> None:

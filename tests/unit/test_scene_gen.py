@@ -16,7 +16,13 @@ from sim.camera import SimCamera
 from sim.scene import Scene
 from sim.scene_build import build_scene
 from sim.scene_files import SCENE_SETS, SCENES_DIR, load_scene
-from sim.scene_gen import STYLES, generate_scene, generated_yaml, named_scene_params
+from sim.scene_gen import (
+    SET_PARAMS,
+    STYLES,
+    generate_scene,
+    generated_yaml,
+    named_scene_params,
+)
 from sim.textures import TEXTURE_KINDS, parse_procedural
 
 NAMED = [name for names in SCENE_SETS.values() for name in names]
@@ -148,7 +154,7 @@ def test_doorways_are_clear_of_clutter(named: Built) -> None:
 
 
 def test_committed_named_scenes_match_the_generator() -> None:
-    for name in NAMED:
+    for name in [name for set_name in SET_PARAMS for name in SCENE_SETS[set_name]]:
         seed, style = named_scene_params(name)
         committed = (SCENES_DIR / f"{name}.yaml").read_text()
         assert committed == generated_yaml(seed, style, name), "run python -m tools.make_scenes"
