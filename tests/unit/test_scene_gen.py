@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 import pytest
+from scene_looks import colors, texture_kinds
 from scipy import ndimage
 
 from flight.camera_config import CameraConfig
@@ -23,7 +24,7 @@ from sim.scene_gen import (
     generated_yaml,
     named_scene_params,
 )
-from sim.textures import TEXTURE_KINDS, parse_procedural
+from sim.textures import TEXTURE_KINDS
 
 NAMED = [name for names in SCENE_SETS.values() for name in names]
 DRONE_RADIUS_M = 0.07
@@ -70,17 +71,6 @@ def free_grid(built: Built) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             )
             free[i, j] = not any(body != built.floor_id for body, _ in hits or ())
     return xs, ys, free
-
-
-def texture_kinds(scene: Scene) -> set[str]:
-    items = [scene.floor, scene.ceiling, *(element for _, element in scene.elements())]
-    specs = {getattr(item, "texture", None) for item in items}
-    return {parse_procedural(spec)[0] for spec in specs if spec}
-
-
-def colors(scene: Scene) -> set[tuple[float, ...]]:
-    items = [scene.floor, scene.ceiling, *(element for _, element in scene.elements())]
-    return {tuple(item.color_rgba) for item in items if item is not None}
 
 
 def test_same_seed_same_scene_and_other_seeds_differ() -> None:

@@ -7,11 +7,11 @@ from collections.abc import Iterator
 import numpy as np
 import pybullet as p
 import pytest
+from scene_looks import colors, texture_kinds
 
 from flight.sim_profile import DEFAULT_PROFILE, load_sim_profile
 from sim.episode_sampler import CATEGORIES, draw_episodes
 from sim.expert_maps import check_enclosed, profile_maps
-from sim.scene import Scene
 from sim.scene_build import build_scene
 from sim.scene_files import SCENE_SETS, SCENES_DIR, load_scene
 from sim.scene_gen import STYLES
@@ -22,21 +22,10 @@ from sim.scene_gen_wild import (
     generate_wild_scene,
     wild_yaml,
 )
-from sim.textures import TEXTURE_KINDS, parse_procedural
+from sim.textures import TEXTURE_KINDS
 
 WILD = SCENE_SETS["wild"]
 OTHERS = (*SCENE_SETS["train"], *SCENE_SETS["novel"])
-
-
-def texture_kinds(scene: Scene) -> set[str]:
-    items = [scene.floor, scene.ceiling, *(element for _, element in scene.elements())]
-    specs = {getattr(item, "texture", None) for item in items}
-    return {parse_procedural(spec)[0] for spec in specs if spec}
-
-
-def colors(scene: Scene) -> set[tuple[float, ...]]:
-    items = [scene.floor, scene.ceiling, *(element for _, element in scene.elements())]
-    return {tuple(item.color_rgba) for item in items if item is not None}
 
 
 def test_the_wild_set_has_one_or_two_scenes_of_every_template() -> None:
