@@ -13,10 +13,11 @@ mocap:
   rigid_body: cf1                  # created in Motive with the Crazyflie facing +x, Up axis Z
 camera:
   source: tcp://192.168.4.1:5000   # the AI-deck's access point; or 0 for a UVC receiver
-  width_px: 324
-  height_px: 324
-  horizontal_fov_deg: 87.0         # from your calibration (OpenCV)
-  distortion: [0.0, 0.0, 0.0, 0.0, 0.0]
+  width_px: 324                    # the Wi-Fi image streamer's frame
+  height_px: 244
+  horizontal_fov_deg: 82.4         # the nominal lens (docs/aideck-camera.md): 2 atan(162 / fx)
+  distortion: [-0.0856, 0.0, 0.0, 0.0, 0.0]  # and k1..k3; replace both by your calibration
+  sensor: mono                     # the AI-deck 1.1's HM01B0-MNA; color for the Bayer module
   offset_m: [0.03, 0.0, 0.0]       # lens in the body frame
   pitch_deg: 0.0
 geofence:                          # the volume the drone may use, well inside the nets

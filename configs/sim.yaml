@@ -12,6 +12,7 @@ camera:
   pitch_deg: 0.0
   near_m: 0.02
   far_m: 30.0
+camera_model: ideal      # or aideck-mono / aideck-color: the deck's frame as flight.fly sees it (sim/aideck_sensor.py)
 navigation:
   setpoint_rate_hz: 100.0
   replan_period_s: 1.0   # the horizon H between decisions

@@ -17,6 +17,7 @@ camera:
   width_px: 128
   height_px: 128
   horizontal_fov_deg: 90.0
+  sensor: color                    # the stand-in's raw frames are a Bayer mosaic
 geofence:                          # the lab scene (sim.sitl's default), 0.1 m inside its walls
   min_m: [-1.35, -1.85, 0.0]         # and ceiling, as in-process flights in it are fenced
   max_m: [4.35, 2.85, 2.5]

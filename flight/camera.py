@@ -2,9 +2,11 @@
 
 - :class:`AiDeckCamera`: the AI-deck's Wi-Fi image stream, CPX over TCP (a u16 length
   that counts the 2 routing bytes, the routing byte, the function byte, the payload);
-  each image is a 25-byte header packet (magic 0xBC) then its data packets; raw images
-  are the RGGB Bayer mosaic, JPEG images are decoded by OpenCV. It reconnects when the
-  stream drops.
+  each image is a 25-byte header packet (magic 0xBC) then its data packets. Raw images
+  are the sensor's pixels, one byte each: grey from a monochrome sensor, the RGGB Bayer
+  mosaic from a colour one. The deck's own JPEGs are greyscale JPEGs of those same
+  pixels; a colour JPEG (3 components) is taken as it is. It reconnects when the stream
+  drops.
 - :class:`VideoCaptureCamera`: anything ``cv2.VideoCapture`` opens (a UVC or analog
   receiver by index, a file, a stream URL).
 
@@ -28,7 +30,7 @@ import cv2
 import numpy as np
 
 from flight.camera_config import CameraConfig
-from flight.hardware_profile import CameraStreamConfig
+from flight.hardware_profile import CameraStreamConfig, SensorKind
 from flight.types import Frame
 
 IMAGE_MAGIC = 0xBC
@@ -96,6 +98,7 @@ class AiDeckCamera(_FrameReader):
     def __init__(self, config: CameraStreamConfig, now_s: Callable[[], float]) -> None:
         super().__init__(now_s)
         self._address = config.tcp_address
+        self._sensor = config.sensor
         self.error: str | None = None
         """Why the last connection ended, if it did."""
 
@@ -118,11 +121,11 @@ class AiDeckCamera(_FrameReader):
             payload = _read_app_packet(reader)
             if len(payload) != IMAGE_HEADER.size or payload[0] != IMAGE_MAGIC:
                 continue
-            _, width, height, depth, fmt, size, _, _, _, _, _ = IMAGE_HEADER.unpack(payload)
+            _, width, height, _, fmt, size, _, _, _, _, _ = IMAGE_HEADER.unpack(payload)
             data = bytearray()
             while len(data) < size:
                 data += _read_app_packet(reader)
-            self._put(decode_image(bytes(data), width, height, depth, fmt))
+            self._put(decode_image(bytes(data), width, height, fmt, self._sensor))
 
 
 def _read_app_packet(reader: object) -> bytes:
@@ -139,22 +142,25 @@ def _read_app_packet(reader: object) -> bytes:
             return bytes(payload)
 
 
-def decode_image(data: bytes, width: int, height: int, depth: int, fmt: int) -> np.ndarray:
-    """An AI-deck image as RGB (height, width, 3) uint8.
+def decode_image(data: bytes, width: int, height: int, fmt: int, sensor: SensorKind) -> np.ndarray:
+    """An AI-deck image as RGB (height, width, 3) uint8: a monochrome sensor's grey in all
+    three channels, a colour sensor's mosaic demosaiced.
 
     Raises:
         CameraError: the data does not decode to the header's size.
     """
     if fmt == FORMAT_JPEG:
-        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-        if bgr is None or bgr.shape[:2] != (height, width):
+        pixels = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+        if pixels is None or pixels.shape[:2] != (height, width):
             raise CameraError(f"a JPEG image did not decode to {width} x {height}")
-        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-    if fmt == FORMAT_RAW and depth == 1 and len(data) == width * height:
-        return cv2.cvtColor(
-            np.frombuffer(data, np.uint8).reshape(height, width), cv2.COLOR_BayerBG2RGB
-        )
-    raise CameraError(f"unknown image format {fmt} (depth {depth}, {len(data)} bytes)")
+        if pixels.ndim == 3:
+            return cv2.cvtColor(pixels, cv2.COLOR_BGR2RGB)
+    elif fmt == FORMAT_RAW and len(data) == width * height:
+        pixels = np.frombuffer(data, np.uint8).reshape(height, width)
+    else:
+        raise CameraError(f"unknown image format {fmt} ({len(data)} bytes for {width} x {height})")
+    code = cv2.COLOR_GRAY2RGB if sensor == "mono" else cv2.COLOR_BayerBG2RGB
+    return cv2.cvtColor(pixels, code)
 
 
 class VideoCaptureCamera(_FrameReader):
@@ -205,9 +211,9 @@ class NetworkView:
         self._network_size = (network.width_px, network.height_px)
         scale = max(1.0, camera.width_px / network.width_px)
         fine = (round(network.width_px * scale), round(network.height_px * scale))
-        fine_matrix = _intrinsics(network) * np.array([[scale], [scale], [1.0]])
+        fine_matrix = intrinsics(network) * np.array([[scale], [scale], [1.0]])
         self._maps = cv2.initUndistortRectifyMap(
-            _intrinsics(camera),
+            intrinsics(camera),
             np.asarray(camera.distortion, dtype=float),
             None,
             fine_matrix,
@@ -232,7 +238,8 @@ class NetworkView:
         return Frame(frame.stamp_s, rgb)
 
 
-def _intrinsics(camera: CameraConfig) -> np.ndarray:
+def intrinsics(camera: CameraConfig) -> np.ndarray:
+    """The camera matrix of a pinhole with its principal point at the image centre."""
     focal = camera.focal_px
     return np.array(
         [[focal, 0.0, camera.width_px / 2.0], [0.0, focal, camera.height_px / 2.0], [0.0, 0.0, 1.0]]

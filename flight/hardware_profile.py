@@ -81,6 +81,10 @@ class MocapConfig:
             raise ValueError(f"port_command must be a port number, got {self.port_command}")
 
 
+SensorKind = Literal["mono", "color"]
+"""The AI-deck's two camera modules: monochrome, or with a Bayer colour filter."""
+
+
 @dataclass(frozen=True)
 class CameraStreamConfig(CameraConfig):
     """The onboard camera: where its stream comes from, and its pinhole model and mount.
@@ -89,7 +93,13 @@ class CameraStreamConfig(CameraConfig):
         source: ``tcp://HOST:PORT`` for the AI-deck's CPX stream (its access point
             serves ``tcp://192.168.4.1:5000``), or a video device index (``0``), file or
             stream URL for ``cv2.VideoCapture`` (a UVC or analog receiver).
+        horizontal_fov_deg: the pinhole's field of view at the image centre,
+            ``2 atan(width / 2 fx)`` of a calibration; with barrel distortion the lens
+            sees more at the edges.
         distortion: OpenCV distortion coefficients (k1, k2, p1, p2[, k3...]) of the lens.
+        sensor: the AI-deck's image sensor, which says how its raw and greyscale-JPEG
+            frames decode: ``mono`` (HM01B0-MNA, the AI-deck 1.1's) or ``color``
+            (HM01B0-ANA, a Bayer mosaic with red at (0, 0)).
         max_frame_age_s: a frame older than this is stale (camera stalled).
     """
 
@@ -97,6 +107,7 @@ class CameraStreamConfig(CameraConfig):
     height_px: int = 324
     source: str = "tcp://192.168.4.1:5000"
     distortion: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    sensor: SensorKind = "color"
     max_frame_age_s: float = 0.5
 
     def __post_init__(self) -> None:

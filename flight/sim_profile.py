@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -11,6 +13,9 @@ from flight.config import load_config
 from flight.failsafe import FailsafeConfig
 from flight.loop import NavigationConfig
 from planning.expert_config import ExpertConfig
+
+CameraModel = Literal["ideal", "aideck-mono", "aideck-color"]
+CAMERA_MODELS: tuple[CameraModel, ...] = ("ideal", "aideck-mono", "aideck-color")
 
 DEFAULT_PROFILE = Path(__file__).resolve().parent.parent / "configs" / "sim.yaml"
 
@@ -31,6 +36,10 @@ class SimProfile:
         failsafe: the in-flight monitor's action for each case (``flight.failsafe``).
         geofence_margin_m: a scene without a ``geofence`` of its own is fenced this far
             inside its walls, floor and ceiling, and waypoints stay this much further in.
+        camera_model: what the camera's images are made as: ``ideal`` (the pinhole render
+            itself) or the AI-deck's frame, ``aideck-mono`` or ``aideck-color``, seen
+            through the network's view as ``flight.fly`` sees a real one
+            (``sim.aideck_sensor``).
         trajectory: how each plan reaches the vehicle: ``stream`` (full-state setpoints at
             the loop's rate; the shipped data and reports were made so) or ``upload`` (to
             the high-level commander, which flies it onboard: ``flight.fly``'s default,
@@ -47,6 +56,7 @@ class SimProfile:
     failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
     geofence_margin_m: float = 0.1
     trajectory: Literal["stream", "upload"] = "stream"
+    camera_model: CameraModel = "ideal"
 
     def __post_init__(self) -> None:
         cone = self.navigation.view_cone
@@ -79,3 +89,20 @@ def load_sim_profile(path: str | Path = DEFAULT_PROFILE) -> SimProfile:
         ConfigError: the file is invalid; the message names the file and key.
     """
     return load_config(path, SimProfile)
+
+
+def add_camera_argument(parser: argparse.ArgumentParser) -> None:
+    """``--camera MODEL``: the camera model to fly with instead of the profile's."""
+    parser.add_argument(
+        "--camera",
+        choices=CAMERA_MODELS,
+        help="the camera's image model (default: the profile's camera_model): the ideal "
+        "pinhole, or the AI-deck's monochrome or colour frame as flight.fly receives it",
+    )
+
+
+def with_camera(profile: SimProfile, camera_model: CameraModel | None) -> SimProfile:
+    """``profile`` with its camera model replaced by ``camera_model`` (None: kept)."""
+    if camera_model is None:
+        return profile
+    return dataclasses.replace(profile, camera_model=camera_model)

@@ -12,25 +12,12 @@ from flight.frames import quat_to_matrix
 from flight.types import Frame, Pose
 
 
-class SimCamera:
-    """Renders the camera's view with PyBullet's TinyRenderer when a frame is asked for.
+class PinholeRenderer:
+    """Renders a pinhole camera's view from a body pose with PyBullet's TinyRenderer."""
 
-    Differs from the AI-deck: no lens distortion, no noise, no motion blur or rolling
-    shutter, no Bayer pattern; the frame is rendered at the instant it is asked for, so
-    it has no transport latency.
-    """
-
-    def __init__(
-        self,
-        client: int,
-        config: CameraConfig,
-        pose: Callable[[], Pose],
-        now_s: Callable[[], float],
-    ) -> None:
+    def __init__(self, client: int, config: CameraConfig) -> None:
         self._client = client
         self._config = config
-        self._pose = pose
-        self._now_s = now_s
         self._projection = p.computeProjectionMatrixFOV(
             fov=config.vertical_fov_deg,
             aspect=config.width_px / config.height_px,
@@ -41,11 +28,6 @@ class SimCamera:
         # Camera axes in the body frame: forward tilted up by the pitch, and its up vector.
         self._forward_body = np.array([np.cos(pitch), 0.0, np.sin(pitch)])
         self._up_body = np.array([-np.sin(pitch), 0.0, np.cos(pitch)])
-
-    def latest(self) -> Frame:
-        """Render and return the current view."""
-        rgb, _ = self.render(self._pose())
-        return Frame(stamp_s=self._now_s(), rgb=rgb)
 
     def render(self, pose: Pose, depth: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """The view from the body pose ``pose``: RGB (H, W, 3) uint8 and, with ``depth``,
@@ -75,3 +57,29 @@ class SimCamera:
         near, far = self._config.near_m, self._config.far_m
         buffer = np.asarray(buffer, dtype=np.float64).reshape(height, width)
         return rgb, far * near / (far - (far - near) * buffer)
+
+
+class SimCamera(PinholeRenderer):
+    """The simulated onboard camera: renders the view from the vehicle's pose when a
+    frame is asked for.
+
+    Differs from the AI-deck: no lens distortion, no noise, no motion blur or rolling
+    shutter, no Bayer pattern (``sim.aideck_sensor`` models those); the frame is
+    rendered at the instant it is asked for, so it has no transport latency.
+    """
+
+    def __init__(
+        self,
+        client: int,
+        config: CameraConfig,
+        pose: Callable[[], Pose],
+        now_s: Callable[[], float],
+    ) -> None:
+        super().__init__(client, config)
+        self._pose = pose
+        self._now_s = now_s
+
+    def latest(self) -> Frame:
+        """Render and return the current view."""
+        rgb, _ = self.render(self._pose())
+        return Frame(stamp_s=self._now_s(), rgb=rgb)

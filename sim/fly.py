@@ -13,7 +13,13 @@ import numpy as np
 from flight.cli import ArgumentParser, write_json
 from flight.config import ConfigError
 from flight.faults import IN_PROCESS_FAULTS, parse_fault
-from flight.sim_profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
+from flight.sim_profile import (
+    DEFAULT_PROFILE,
+    SimProfile,
+    add_camera_argument,
+    load_sim_profile,
+    with_camera,
+)
 from flightlog.provenance import flight_metadata
 from sim.episode_runner import FlightLogRequest, run_episode
 from sim.episode_sampler import draw_episodes
@@ -78,6 +84,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="how plans reach the vehicle (default: the profile's): stream setpoints, or "
         "upload each plan to the high-level commander as flight.fly does by default",
     )
+    add_camera_argument(parser)
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window")
     parser.add_argument(
         "--real-time",
@@ -120,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         profile = load_sim_profile(args.config)
         if args.trajectory is not None:
             profile = dataclasses.replace(profile, trajectory=args.trajectory)
+        profile = with_camera(profile, args.camera)
         scene = load_scene(args.scene)
         start, goal, yaw_rad = _start_and_goal(args, profile, scene)
         policy = make_sim_policy(args.policy, profile, scene, args.seed, args.model)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import zlib
 from collections import OrderedDict
 from collections.abc import Sequence
 
@@ -11,6 +12,7 @@ import pybullet as p
 from flight.loop import Outcome
 from flight.sim_profile import SimProfile
 from flight.types import FullStateSetpoint, VehicleState
+from sim.aideck_sensor import AiDeckSensor, ModelledCamera, aideck_lens
 from sim.backends import LockstepClock, SimPoseSource, SimVehicle
 from sim.camera import SimCamera
 from sim.physics import Physics
@@ -31,6 +33,10 @@ FLOOR_SLAB_M = 0.1
 floor or more, is that model's floor: not an obstacle for the clearance."""
 SUPPORT_NORMAL_Z = 0.5
 """A contact whose normal is within 60 degrees of up holds the vehicle from below."""
+
+
+WorldCamera = SimCamera | ModelledCamera
+"""A world's camera: the ideal pinhole, or the AI-deck's frames through the network's view."""
 
 
 class StartBlockedError(ValueError):
@@ -104,9 +110,19 @@ class SimWorld:
         self.clock = LockstepClock(self.physics, self._detect_collision, real_time=self._real_time)
         self.vehicle = SimVehicle(self.physics, armed=True)
         self.pose_source = SimPoseSource(self.physics)
-        self.camera = SimCamera(
-            self.physics.client, self._profile.camera, self.pose_source.latest, self.clock.now_s
-        )
+        self.camera = self._camera(zlib.crc32(np.append(start, start_yaw_rad).tobytes()))
+
+    def _camera(self, seed: int) -> WorldCamera:
+        """The profile's camera model: the ideal pinhole, or the AI-deck's frames seen
+        through the network's view (its noise drawn from ``seed``)."""
+        profile = self._profile
+        if profile.camera_model == "ideal":
+            return SimCamera(
+                self.physics.client, profile.camera, self.pose_source.latest, self.clock.now_s
+            )
+        lens = aideck_lens(profile.camera_model, profile.camera)
+        sensor = AiDeckSensor(self.physics.client, lens, seed=seed)
+        return ModelledCamera(sensor, profile.camera, self.physics.state, self.clock.now_s)
 
     def model_boxes_m(self) -> list[tuple[Vec3, Vec3]]:
         """The bounding box (lower, upper corners) of every link of the scene's models."""

@@ -45,7 +45,14 @@ from flight.config import ConfigError
 from flight.frames import quat_to_yaw, world_to_heading, yaw_to_quat
 from flight.interfaces import Policy
 from flight.loop import NavigationLoop
-from flight.sim_profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
+from flight.sim_profile import (
+    DEFAULT_PROFILE,
+    CameraModel,
+    SimProfile,
+    add_camera_argument,
+    load_sim_profile,
+    with_camera,
+)
 from flight.types import Observation, Pose, Waypoint
 from perception.dataset import (
     EXTRA_VIEW,
@@ -65,14 +72,13 @@ from perception.images import COMPACT_INPUT_PX, resize
 from planning.expert import ExpertPolicy
 from sim.appearance import REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
-from sim.camera import SimCamera
 from sim.episode_runner import with_time_limit
 from sim.episode_sampler import COARSE_FACTOR, Episode, draw_episodes
 from sim.policies import make_sim_policy
 from sim.scene import Scene
 from sim.scene_content import scene_sha256
 from sim.scene_files import load_scene, scene_names
-from sim.world import StartBlockedError, WorldPool
+from sim.world import StartBlockedError, WorldCamera, WorldPool
 
 EPISODE_SEED_OFFSET = 1_000_000  # keeps data episodes apart from evaluation seeds
 VIEW_NOISE_M = (0.15, 0.15, 0.08)
@@ -121,7 +127,7 @@ class RecordingMixture:
         expert: ExpertPolicy,
         network: Policy | None,
         alpha_value: float,
-        camera: SimCamera,
+        camera: WorldCamera,
         views_per_step: int,
         rng: np.random.Generator,
     ) -> None:
@@ -279,10 +285,10 @@ def record_flight(
 _worker: dict[str, Any] = {}
 
 
-def _init_worker(config: str, models: dict[str, bytes]) -> None:
+def _init_worker(config: str, camera_model: CameraModel, models: dict[str, bytes]) -> None:
     """A worker's profile and networks (each model file's bytes, keyed by its path: the
     driver ships them, so the workers need not see its files)."""
-    _worker["profile"] = load_sim_profile(config)
+    _worker["profile"] = with_camera(load_sim_profile(config), camera_model)
     if "worlds" in _worker:  # a Ray worker kept from an earlier round
         _worker["worlds"].close()
     _worker["worlds"] = WorldPool(_worker["profile"])
@@ -350,6 +356,7 @@ def generate(
     network_alpha: float = 0.0,
     ray_address: str | None = None,
     final_model: bool = True,
+    camera_model: CameraModel | None = None,
 ) -> dict[str, Any]:
     """Generate (or resume) the data and the per-round models; the manifest.
 
@@ -364,6 +371,8 @@ def generate(
     next round needs it, so a folder extended later still gets it). Flights run on a
     local pool of ``workers`` processes, or on Ray at ``ray_address`` (:mod:`sim.batch`);
     the model a round flies is shipped to the workers, and every file is written here.
+    ``camera_model`` replaces the profile's (the images are its frames in the network's
+    view).
 
     Raises:
         ValueError: ``out`` holds data made with other settings.
@@ -382,6 +391,9 @@ def generate(
         "repaint": repaint,
     }
     settings["scenes_sha256"] = {name: scene_sha256(load_scene(name)) for name in scenes}
+    camera = with_camera(load_sim_profile(config), camera_model).camera_model
+    if camera != "ideal":  # only then: folders made before the flag still resume
+        settings["camera_model"] = camera
     if repaint_kinds != TRAIN_KINDS:  # only then: folders made before the flag still resume
         settings["repaint_kinds"] = list(repaint_kinds)
     if network is not None:
@@ -422,7 +434,8 @@ def generate(
         }
         progress.update(sum(min(c, target) for c in counts.values()))
         models = {} if model is None else {str(model): model.read_bytes()}
-        with Batch(workers, _init_worker, (str(config), models), ray_address) as pool:
+        initargs = (str(config), camera, models)
+        with Batch(workers, _init_worker, initargs, ray_address) as pool:
             batch = 0
             while any(counts[scene] < target for scene in scenes):
                 lacking = [scene for scene in scenes if counts[scene] < target]
@@ -573,6 +586,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="train no model after the last round (for data that a later training "
         "takes on together with other folders)",
     )
+    add_camera_argument(parser)
     add_ray_argument(parser)
     return parser.parse_args(argv)
 
@@ -614,6 +628,7 @@ def main(argv: list[str] | None = None) -> int:
             args.network_alpha,
             args.ray,
             args.final_model,
+            args.camera,
         )
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

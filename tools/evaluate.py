@@ -27,7 +27,14 @@ from flight.atomic_write import atomic_write
 from flight.cli import ArgumentParser, at_least, write_json
 from flight.config import ConfigError
 from flight.faults import Fault
-from flight.sim_profile import DEFAULT_PROFILE, SimProfile, load_sim_profile
+from flight.sim_profile import (
+    DEFAULT_PROFILE,
+    CameraModel,
+    SimProfile,
+    add_camera_argument,
+    load_sim_profile,
+    with_camera,
+)
 from flightlog.provenance import flight_metadata
 from perception.files import file_sha256
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
@@ -42,6 +49,8 @@ from tools.eval_report import format_table, summarise
 _worker_profile: SimProfile | None = None
 _worker_config: Path = DEFAULT_PROFILE
 _worker_scenes: dict[str, Scene] = {}
+RECORD_DEFAULTS = {"camera_model": "ideal"}
+"""What a record without the key was flown with (made before the key existed)."""
 
 
 def fly_episode(
@@ -90,9 +99,9 @@ def log_name(episode: Episode) -> str:
     return f"{episode.scene}-{episode.seed}-{episode.index:04d}.mcap"
 
 
-def _init_worker(config: str, policy_name: str) -> None:
+def _init_worker(config: str, policy_name: str, camera_model: CameraModel | None) -> None:
     global _worker_profile, _worker_config
-    _worker_profile = load_sim_profile(config)
+    _worker_profile = with_camera(load_sim_profile(config), camera_model)
     _worker_config = Path(config)
     if policy_name == "learned":
         from perception.policy import use_threads
@@ -139,6 +148,7 @@ def evaluate(
     model: Path | None = None,
     log_dir: Path | None = None,
     ray_address: str | None = None,
+    camera_model: CameraModel | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) an evaluation and return its report.
 
@@ -147,9 +157,10 @@ def evaluate(
     ``model`` is the learned policy's model file (default: the shipped one); with
     ``log_dir`` every episode flown is recorded there (one MCAP file each). Episodes are
     flown on a local pool of ``workers`` processes, or on Ray at ``ray_address``
-    (:mod:`sim.batch`); every file is written here.
+    (:mod:`sim.batch`); every file is written here. ``camera_model`` replaces the
+    profile's (``ideal``, ``aideck-mono``, ``aideck-color``).
     """
-    profile = load_sim_profile(config)
+    profile = with_camera(load_sim_profile(config), camera_model)
     episodes = draw_episodes(profile, scenes, count, seed)
     results_path.parent.mkdir(parents=True, exist_ok=True)
     wanted = {_key(dataclasses.asdict(e)) for e in episodes}
@@ -157,13 +168,14 @@ def evaluate(
         "policy": policy_name,
         "model_sha256": model_sha256(policy_name, model),
         "config_sha256": file_sha256(config),
+        "camera_model": profile.camera_model,
     }
     scene_keys = {name: scene_sha256(load_scene(name)) for name in dict.fromkeys(scenes)}
     records = [
         r
         for r in _read_jsonl(results_path)
         if _key(r) in wanted
-        and all(r.get(k) == v for k, v in identity.items())
+        and all(r.get(k, RECORD_DEFAULTS.get(k)) == v for k, v in identity.items())
         and r.get("scene_sha256") == scene_keys[r["scene"]]
     ]
     done = {_key(r) for r in records}
@@ -184,7 +196,7 @@ def evaluate(
     bar = tqdm(total=len(episodes), initial=len(records), desc="episodes", unit="episode")
     with (
         results_path.open("a") as sink,
-        Batch(workers, _init_worker, (str(config), policy_name), ray_address) as pool,
+        Batch(workers, _init_worker, (str(config), policy_name, camera_model), ray_address) as pool,
     ):
         for fresh_record, log in pool.imap_unordered(_work, todo):
             if log is not None:
@@ -201,6 +213,7 @@ def evaluate(
     bar.close()
     records.sort(key=_key)
     report = summarise(policy_name, records)
+    report["camera_model"] = profile.camera_model
     report["elapsed_s"] = round(time.monotonic() - started_s, 1)  # this run (resumed: its part)
     if identity["model_sha256"] is not None:
         from perception.files import SHIPPED_MODEL
@@ -277,6 +290,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--log-dir", type=Path, metavar="DIR", help="record every episode flown (MCAP) here"
     )
+    add_camera_argument(parser)
     add_ray_argument(parser)
     return parser.parse_args(argv)
 
@@ -300,6 +314,7 @@ def main(argv: list[str] | None = None) -> int:
             args.model,
             args.log_dir,
             args.ray,
+            args.camera,
         )
     except (ConfigError, RayMissingError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -38,6 +38,7 @@ import zmq
 from flight.camera_config import CameraConfig
 from flight.faults import FaultSchedule
 from flight.types import Pose
+from sim.aideck_sensor import bayer_mosaic
 from sim.camera import SimCamera
 from sim.scene import Scene
 from sim.scene_build import build_scene
@@ -73,16 +74,6 @@ def cpx_packet(payload: bytes) -> bytes:
     """One CPX packet on the TCP stream, from the GAP8 to the host, function APP."""
     routing = CPX_LAST_PACKET | CPX_GAP8 << 3 | CPX_HOST
     return struct.pack("<HBB", len(payload) + 2, routing, CPX_APP) + payload
-
-
-def bayer_mosaic(rgb: np.ndarray) -> np.ndarray:
-    """The RGGB mosaic (red at (0, 0)) a colour sensor would read from an RGB image."""
-    raw = np.empty(rgb.shape[:2], dtype=np.uint8)
-    raw[0::2, 0::2] = rgb[0::2, 0::2, 0]
-    raw[0::2, 1::2] = rgb[0::2, 1::2, 1]
-    raw[1::2, 0::2] = rgb[1::2, 0::2, 1]
-    raw[1::2, 1::2] = rgb[1::2, 1::2, 2]
-    return raw
 
 
 def encode_image(

@@ -313,7 +313,7 @@ def test_the_driver_and_an_expert_only_worker_do_not_import_torch() -> None:
     rounds that train load it."""
     script = (
         "import sys; from tools import datagen; from flight.sim_profile import DEFAULT_PROFILE; "
-        "datagen._init_worker(str(DEFAULT_PROFILE), {}); "
+        "datagen._init_worker(str(DEFAULT_PROFILE), 'ideal', {}); "
         "datagen._fly(datagen.Flight(0, 0, 1.0, datagen._draw((sys.argv[1], 1, 0))[0], "
         "False, None, 1, sys.argv[2])); print('torch' in sys.modules)"
     )

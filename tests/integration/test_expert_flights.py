@@ -160,3 +160,18 @@ def test_an_edited_scene_is_flown_again_not_resumed(
     assert "resuming" not in capsys.readouterr().err
     keys = [json.loads(line)["scene_sha256"] for line in results.read_text().splitlines()]
     assert len(keys) == 4 and len(set(keys)) == 2  # the old records kept, not reused
+
+
+def test_episodes_flown_through_another_camera_model_are_flown_again(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("CF_NAV_CACHE", str(tmp_path / "cache"))
+    results = tmp_path / "report.episodes.jsonl"
+    ideal = evaluate("expert", [SCENE], 1, 3, 1, results)
+    deck = evaluate("expert", [SCENE], 1, 3, 1, results, camera_model="aideck-mono")
+    assert "resuming" not in capsys.readouterr().err
+    assert (ideal["camera_model"], deck["camera_model"]) == ("ideal", "aideck-mono")
+    evaluate("expert", [SCENE], 1, 3, 1, results, camera_model="aideck-mono")
+    assert "resuming: 1 of 1 episodes" in capsys.readouterr().err
+    rows = [json.loads(line) for line in results.read_text().splitlines()]
+    assert [row["camera_model"] for row in rows] == ["ideal", "aideck-mono"]

@@ -20,7 +20,8 @@ from flight.interfaces import Telemetry
 from flight.perception_worker import PerceptionError, RemotePolicy
 from flight.preflight import PreflightInputs, format_table, run_checks
 from flight.types import Frame, Observation, Pose, VehicleState
-from sim.sitl.aideck import FORMAT_JPEG, FORMAT_RAW, bayer_mosaic, encode_image
+from sim.aideck_sensor import bayer_mosaic
+from sim.sitl.aideck import FORMAT_JPEG, FORMAT_RAW, encode_image
 
 PROFILE = load_flight_profile(SITL_PROFILE)
 
@@ -32,10 +33,10 @@ def smooth_image(height: int = 64, width: int = 80) -> np.ndarray:
 
 def test_raw_bayer_and_jpeg_decode_back_to_the_image() -> None:
     rgb = smooth_image()
-    raw = decode_image(bayer_mosaic(rgb).tobytes(), 80, 64, 1, FORMAT_RAW)
+    raw = decode_image(bayer_mosaic(rgb).tobytes(), 80, 64, FORMAT_RAW, "color")
     assert np.abs(raw[2:-2, 2:-2].astype(int) - rgb[2:-2, 2:-2]).mean() < 3.0
-    data, fmt, depth = encode_image(rgb, "jpeg", 95)
-    jpeg = decode_image(data, 80, 64, depth, fmt)
+    data, fmt, _ = encode_image(rgb, "jpeg", 95)
+    jpeg = decode_image(data, 80, 64, fmt, "color")
     assert fmt == FORMAT_JPEG and np.abs(jpeg.astype(int) - rgb).mean() < 4.0
 
 
