@@ -10,6 +10,7 @@ import pybullet as p
 from flight.camera_config import CameraConfig
 from flight.frames import quat_to_matrix
 from flight.types import Frame, Pose
+from sim.lighting import DEFAULT_LIGHTING
 
 
 class PinholeRenderer:
@@ -18,6 +19,8 @@ class PinholeRenderer:
     def __init__(self, client: int, config: CameraConfig) -> None:
         self._client = client
         self._config = config
+        self.lighting = DEFAULT_LIGHTING
+        """The light of the renders."""
         self._projection = p.computeProjectionMatrixFOV(
             fov=config.vertical_fov_deg,
             aspect=config.width_px / config.height_px,
@@ -46,9 +49,9 @@ class PinholeRenderer:
             viewMatrix=view,
             projectionMatrix=self._projection,
             renderer=p.ER_TINY_RENDERER,
-            shadow=0,
             flags=p.ER_NO_SEGMENTATION_MASK,
             physicsClientId=self._client,
+            **self.lighting.render_arguments(),
         )
         image = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
         rgb = np.ascontiguousarray(image[:, :, :3])

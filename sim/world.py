@@ -15,6 +15,7 @@ from flight.types import FullStateSetpoint, VehicleState
 from sim.aideck_sensor import AiDeckSensor, ModelledCamera, aideck_lens
 from sim.backends import LockstepClock, SimPoseSource, SimVehicle
 from sim.camera import SimCamera
+from sim.lighting import Lighting
 from sim.physics import Physics
 from sim.scene import Scene, Vec3
 from sim.scene_build import build_scene
@@ -123,6 +124,13 @@ class SimWorld:
         lens = aideck_lens(profile.camera_model, profile.camera)
         sensor = AiDeckSensor(self.physics.client, lens, seed=seed)
         return ModelledCamera(sensor, profile.camera, self.physics.state, self.clock.now_s)
+
+    def light(self, lighting: Lighting) -> None:
+        """Render this flight's views under ``lighting`` (a restart brings back
+        :data:`sim.lighting.DEFAULT_LIGHTING`)."""
+        camera = self.camera
+        renderer = camera if isinstance(camera, SimCamera) else camera.sensor.renderer
+        renderer.lighting = lighting
 
     def model_boxes_m(self) -> list[tuple[Vec3, Vec3]]:
         """The bounding box (lower, upper corners) of every link of the scene's models."""

@@ -9,7 +9,8 @@ Every step is labelled by the expert, whoever flies. Each step also adds
 learns how to come back to the expert's path (not flown). Most flights (``--repaint``)
 are flown in a random look of their scene (``sim.appearance``: the training style's
 texture kinds in random colours, or the ``--repaint-kinds`` given), so the network
-learns shapes rather than paint.
+learns shapes rather than paint; ``--relight`` lights flights by a random light
+(``sim.lighting``), and ``--camera`` records the AI-deck's frames (``sim.aideck_sensor``).
 After each round the network is retrained on all rounds so far (``perception.train``,
 without its recoloured copies, which only the final training adds) and flies in the
 next. ``--on-policy-rounds K`` adds K rounds after the decay flown by the network
@@ -74,6 +75,7 @@ from sim.appearance import REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
 from sim.episode_runner import with_time_limit
 from sim.episode_sampler import COARSE_FACTOR, Episode, draw_episodes
+from sim.lighting import draw_lighting
 from sim.policies import make_sim_policy
 from sim.scene import Scene
 from sim.scene_content import scene_sha256
@@ -101,6 +103,7 @@ class Flight:
     data_dir: str
     repaint: float = 0.0
     repaint_kinds: tuple[str, ...] = TRAIN_KINDS
+    relight: float = 0.0
 
     @property
     def name(self) -> str:
@@ -261,6 +264,8 @@ def record_flight(
         bodies = [*world.obstacle_ids, world.physics.floor_id]
         client = world.physics.client
         SceneRepainter(client, bodies, rng, flight.repaint_kinds, world.textures).repaint()
+    if flight.relight and rng.random() < flight.relight:  # no draw at 0: the same data as before
+        world.light(draw_lighting(rng))
     mixture = RecordingMixture(
         expert, network, flight.alpha, world.camera, flight.views_per_step, rng
     )
@@ -357,6 +362,7 @@ def generate(
     ray_address: str | None = None,
     final_model: bool = True,
     camera_model: CameraModel | None = None,
+    relight: float = 0.0,
 ) -> dict[str, Any]:
     """Generate (or resume) the data and the per-round models; the manifest.
 
@@ -372,7 +378,8 @@ def generate(
     local pool of ``workers`` processes, or on Ray at ``ray_address`` (:mod:`sim.batch`);
     the model a round flies is shipped to the workers, and every file is written here.
     ``camera_model`` replaces the profile's (the images are its frames in the network's
-    view).
+    view). A flight is lit by a random light (``sim.lighting``) with probability
+    ``relight``.
 
     Raises:
         ValueError: ``out`` holds data made with other settings.
@@ -394,6 +401,8 @@ def generate(
     camera = with_camera(load_sim_profile(config), camera_model).camera_model
     if camera != "ideal":  # only then: folders made before the flag still resume
         settings["camera_model"] = camera
+    if relight:  # likewise
+        settings["relight"] = relight
     if repaint_kinds != TRAIN_KINDS:  # only then: folders made before the flag still resume
         settings["repaint_kinds"] = list(repaint_kinds)
     if network is not None:
@@ -455,6 +464,7 @@ def generate(
                         str(out),
                         repaint,
                         repaint_kinds,
+                        relight,
                     )
                     for episodes in drawn
                     for episode in episodes
@@ -568,6 +578,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="fraction of flights flown in a random look of their scene (sim.appearance)",
     )
     parser.add_argument(
+        "--relight",
+        type=fraction(),
+        default=0.0,
+        help="fraction of flights lit by a random light: direction, colour, shading, "
+        "shadows (sim.lighting)",
+    )
+    parser.add_argument(
         "--repaint-kinds",
         nargs="+",
         choices=REPAINT_KINDS,
@@ -629,6 +646,7 @@ def main(argv: list[str] | None = None) -> int:
             args.ray,
             args.final_model,
             args.camera,
+            args.relight,
         )
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

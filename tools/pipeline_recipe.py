@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 from flight.config import ConfigError, parse, read_yaml
+from flight.sim_profile import CameraModel
 
 RECIPE_VERSION = 1
 SIM_PROFILE = "configs/sim.yaml"
@@ -120,6 +121,8 @@ class DatagenStage(Stage):
     batch_episodes: int | None = None
     repaint: float | None = None
     repaint_kinds: tuple[str, ...] | None = None
+    relight: float | None = None
+    camera: CameraModel | None = None
     seed: int = 0
     workers: int | None = None
     config: str = SIM_PROFILE
@@ -174,6 +177,7 @@ class EvaluateStage(Stage):
     workers: int | None = None
     config: str = SIM_PROFILE
     model: str | None = None
+    camera: CameraModel | None = None
     module: ClassVar[str] = "tools.evaluate"
     refers: ClassVar[dict[str, str]] = {"scenes": "scenes", "model": "train"}
     takes_ray: ClassVar[bool] = True
