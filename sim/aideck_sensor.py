@@ -102,7 +102,7 @@ class AiDeckSensor:
         self.settings = settings
         self._focal_px = float(lens.focal_px)
         render_config, self._map_x, self._map_y = _render_geometry(lens)
-        self._renderer = PinholeRenderer(client, render_config)
+        self.renderer = PinholeRenderer(client, render_config)
         rows = np.arange(lens.height_px, dtype=np.float32) - (lens.height_px - 1) / 2.0
         self._row_delay_s = rows[:, None] * np.float32(settings.line_time_s)
         self._rng = np.random.default_rng(seed)
@@ -121,7 +121,7 @@ class AiDeckSensor:
     def capture(self, pose: Pose, body_rates_radps: np.ndarray) -> np.ndarray:
         """The sensor's 8-bit pixels (height, width) of the frame exposed at ``pose``
         while the body turns at ``body_rates_radps``."""
-        rgb, _ = self._renderer.render(pose)
+        rgb, _ = self.renderer.render(pose)
         rates = np.asarray(body_rates_radps, dtype=float)
         yaw_px_s = self._focal_px * float(rates @ self._up_body)  # the image moves right
         pitch_px_s = -self._focal_px * float(rates[1])  # and up when pitching down
