@@ -220,7 +220,9 @@ def _motion_blur(rgb: np.ndarray, x_px_s: float, y_px_s: float, exposure_s: floa
 
 class ModelledCamera:
     """A simulated camera seen through the AI-deck's image model: its frames are the
-    network's view of what the deck would stream (``latest``, ``render``)."""
+    network's view of what the deck would stream (``latest``, ``render``), made as
+    ``flight.fly`` makes it from a profile that states ``believed_lens`` (default: the
+    sensor's own lens, a perfect calibration)."""
 
     def __init__(
         self,
@@ -228,9 +230,11 @@ class ModelledCamera:
         network: CameraConfig,
         state: Callable[[], VehicleState],
         now_s: Callable[[], float],
+        believed_lens: CameraStreamConfig | None = None,
     ) -> None:
         self.sensor = sensor
-        self._view = NetworkView(sensor.lens, network)
+        self._lens = believed_lens or sensor.lens
+        self._view = NetworkView(self._lens, network)
         self._state = state
         self._now_s = now_s
 
@@ -251,7 +255,7 @@ class ModelledCamera:
         sensor = self.sensor
         pixels = sensor.capture(pose, self._state().body_rates_radps)
         image = encode_frame(pixels, sensor.settings.image_format, sensor.settings.jpeg_quality)
-        lens = sensor.lens
+        lens = self._lens
         rgb = decode_image(image.data, lens.width_px, lens.height_px, image.fmt, lens.sensor)
         return self._view(Frame(pose.stamp_s, rgb)).rgb, None
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import zlib
 from collections import OrderedDict
 from collections.abc import Sequence
@@ -9,6 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 import pybullet as p
 
+from flight.camera_config import CameraConfig
 from flight.loop import Outcome
 from flight.sim_profile import SimProfile
 from flight.types import FullStateSetpoint, VehicleState
@@ -111,19 +113,31 @@ class SimWorld:
         self.clock = LockstepClock(self.physics, self._detect_collision, real_time=self._real_time)
         self.vehicle = SimVehicle(self.physics, armed=True)
         self.pose_source = SimPoseSource(self.physics)
-        self.camera = self._camera(zlib.crc32(np.append(start, start_yaw_rad).tobytes()))
+        self._camera_seed = zlib.crc32(np.append(start, start_yaw_rad).tobytes())
+        self.camera = self._camera(self._profile.camera)
 
-    def _camera(self, seed: int) -> WorldCamera:
-        """The profile's camera model: the ideal pinhole, or the AI-deck's frames seen
-        through the network's view (its noise drawn from ``seed``)."""
+    def _camera(self, mount: CameraConfig) -> WorldCamera:
+        """The profile's camera model on ``mount``: the ideal pinhole, or the AI-deck's
+        frames seen through the network's view (their noise drawn from the start)."""
         profile = self._profile
         if profile.camera_model == "ideal":
-            return SimCamera(
-                self.physics.client, profile.camera, self.pose_source.latest, self.clock.now_s
-            )
-        lens = aideck_lens(profile.camera_model, profile.camera)
-        sensor = AiDeckSensor(self.physics.client, lens, seed=seed)
-        return ModelledCamera(sensor, profile.camera, self.physics.state, self.clock.now_s)
+            return SimCamera(self.physics.client, mount, self.pose_source.latest, self.clock.now_s)
+        believed = aideck_lens(profile.camera_model, profile.camera)
+        fov_error_deg = mount.horizontal_fov_deg - profile.camera.horizontal_fov_deg
+        lens = dataclasses.replace(
+            aideck_lens(profile.camera_model, mount),
+            horizontal_fov_deg=believed.horizontal_fov_deg + fov_error_deg,
+        )
+        sensor = AiDeckSensor(self.physics.client, lens, seed=self._camera_seed)
+        return ModelledCamera(
+            sensor, profile.camera, self.physics.state, self.clock.now_s, believed
+        )
+
+    def mount(self, camera: CameraConfig) -> None:
+        """Fly this flight with the camera mounted and ground as ``camera`` says (its
+        field of view, pitch and offset), while the network's view still takes it for
+        the profile's: a camera off its nominal, until the next restart."""
+        self.camera = self._camera(camera)
 
     def light(self, lighting: Lighting) -> None:
         """Render this flight's views under ``lighting`` (a restart brings back

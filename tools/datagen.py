@@ -73,6 +73,7 @@ from perception.images import COMPACT_INPUT_PX, resize
 from planning.expert import ExpertPolicy
 from sim.appearance import REPAINT_KINDS, TRAIN_KINDS, SceneRepainter
 from sim.batch import Batch, RayMissingError, add_ray_argument, require_ray
+from sim.camera_mounts import draw_mount
 from sim.episode_runner import with_time_limit
 from sim.episode_sampler import COARSE_FACTOR, Episode, draw_episodes
 from sim.lighting import draw_lighting
@@ -104,6 +105,7 @@ class Flight:
     repaint: float = 0.0
     repaint_kinds: tuple[str, ...] = TRAIN_KINDS
     relight: float = 0.0
+    camera_jitter: float = 0.0
 
     @property
     def name(self) -> str:
@@ -264,7 +266,9 @@ def record_flight(
         bodies = [*world.obstacle_ids, world.physics.floor_id]
         client = world.physics.client
         SceneRepainter(client, bodies, rng, flight.repaint_kinds, world.textures).repaint()
-    if flight.relight and rng.random() < flight.relight:  # no draw at 0: the same data as before
+    if flight.camera_jitter and rng.random() < flight.camera_jitter:  # no draw at 0: as before
+        world.mount(draw_mount(profile.camera, rng))
+    if flight.relight and rng.random() < flight.relight:  # likewise; lights the mounted camera
         world.light(draw_lighting(rng))
     mixture = RecordingMixture(
         expert, network, flight.alpha, world.camera, flight.views_per_step, rng
@@ -363,6 +367,7 @@ def generate(
     final_model: bool = True,
     camera_model: CameraModel | None = None,
     relight: float = 0.0,
+    camera_jitter: float = 0.0,
 ) -> dict[str, Any]:
     """Generate (or resume) the data and the per-round models; the manifest.
 
@@ -379,7 +384,8 @@ def generate(
     the model a round flies is shipped to the workers, and every file is written here.
     ``camera_model`` replaces the profile's (the images are its frames in the network's
     view). A flight is lit by a random light (``sim.lighting``) with probability
-    ``relight``.
+    ``relight``, and with a camera off its nominal (``sim.camera_mounts``) with
+    probability ``camera_jitter``.
 
     Raises:
         ValueError: ``out`` holds data made with other settings.
@@ -403,6 +409,8 @@ def generate(
         settings["camera_model"] = camera
     if relight:  # likewise
         settings["relight"] = relight
+    if camera_jitter:
+        settings["camera_jitter"] = camera_jitter
     if repaint_kinds != TRAIN_KINDS:  # only then: folders made before the flag still resume
         settings["repaint_kinds"] = list(repaint_kinds)
     if network is not None:
@@ -465,6 +473,7 @@ def generate(
                         repaint,
                         repaint_kinds,
                         relight,
+                        camera_jitter,
                     )
                     for episodes in drawn
                     for episode in episodes
@@ -585,6 +594,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "shadows (sim.lighting)",
     )
     parser.add_argument(
+        "--camera-jitter",
+        type=fraction(),
+        default=0.0,
+        help="fraction of flights flown with the camera off its nominal: field of view, "
+        "pitch, height (sim.camera_mounts)",
+    )
+    parser.add_argument(
         "--repaint-kinds",
         nargs="+",
         choices=REPAINT_KINDS,
@@ -647,6 +663,7 @@ def main(argv: list[str] | None = None) -> int:
             args.final_model,
             args.camera,
             args.relight,
+            args.camera_jitter,
         )
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -122,6 +122,7 @@ class DatagenStage(Stage):
     repaint: float | None = None
     repaint_kinds: tuple[str, ...] | None = None
     relight: float | None = None
+    camera_jitter: float | None = None
     camera: CameraModel | None = None
     seed: int = 0
     workers: int | None = None
