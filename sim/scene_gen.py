@@ -17,6 +17,10 @@ Styles:
     enfilade: the train style, except that 1 to all-but-one of the rooms have no door to
         the corridor and open only into a neighbouring room (extra training variety:
         routes through one room into another).
+    varied: a style drawn per seed, for training: a grid of 1-3 by 1-2 rooms with a
+        corridor along one side, through the middle or none, joined by doors in a
+        random tree; wall thickness, ceiling, textures (of :data:`VARIED_KINDS`, never a
+        held-out style's), palette, tint, clutter mix and ducts all drawn.
 
 The named scene sets (:data:`sim.scene.SCENE_SETS`) are generated from fixed seeds;
 ``python -m tools.make_scenes`` writes them to ``configs/scenes/``.
@@ -24,6 +28,7 @@ The named scene sets (:data:`sim.scene.SCENE_SETS`) are generated from fixed see
 
 from __future__ import annotations
 
+import colorsys
 import dataclasses
 import itertools
 import math
@@ -51,7 +56,7 @@ from sim.scene import (
 )
 from sim.scene_files import SCENE_SETS, scene_to_yaml
 
-Style = Literal["train", "novel", "enfilade"]
+Style = Literal["train", "novel", "enfilade", "varied"]
 Rect = tuple[float, float, float, float]
 """x0, y0, x1, y1."""
 Furniture = Box | Table | Shelf | Pillar | Pole
@@ -77,6 +82,8 @@ _DOOR_SIDE_M = 0.4
 """Width kept clear beside each jamb of a doorway."""
 _DOOR_END_MARGIN_M = 0.4
 _PLACE_TRIES = 40
+VARIED_KINDS = ("checker", "wood", "tiles", "noise", "stripes", "mosaic", "speckle", "plaid")
+"""The texture kinds of the varied style: every kind that no held-out style uses."""
 
 
 @dataclass(frozen=True)
@@ -205,6 +212,94 @@ def _novel_layout(rng: np.random.Generator) -> _Layout:
     )
 
 
+def _grid_layout(rng: np.random.Generator) -> _Layout:
+    """The varied style's plan: 1-3 by 1-2 rooms (two at least); a corridor along the
+    bottom, between the two rows, or none; doors joining everything in a random spanning
+    tree of the neighbours, and a few more."""
+    columns, rows = int(rng.integers(1, 4)), int(rng.integers(1, 3))
+    columns = max(columns, 3 - rows)
+    corridor = str(rng.choice(["side", "middle", "none"] if rows == 2 else ["side", "none"]))
+    corridor_m = _u(rng, 1.4, 2.0)
+    xs = [0.0]
+    for _ in range(columns):
+        xs.append(round(xs[-1] + _u(rng, 3.0, 4.6), 2))
+    depths = [_u(rng, 3.2, 4.6) for _ in range(rows)]
+    starts = [corridor_m if corridor == "side" else 0.0]
+    if rows == 2:
+        starts.append(
+            round(starts[0] + depths[0] + (corridor_m if corridor == "middle" else 0.0), 2)
+        )
+    rooms = [
+        _Cell(
+            f"room_{j}_{i}", "room", (xs[i], starts[j], xs[i + 1], round(starts[j] + depths[j], 2))
+        )
+        for j in range(rows)
+        for i in range(columns)
+    ]
+    cells = list(rooms)
+    if corridor != "none":
+        y0 = 0.0 if corridor == "side" else round(depths[0], 2)
+        cells.append(_Cell("corridor_0", "corridor", (0.0, y0, xs[-1], round(y0 + corridor_m, 2))))
+    pairs = [
+        (a.name, b.name)
+        for a, b in itertools.combinations(cells, 2)
+        if _shared_edge_m(a.rect, b.rect) >= 2.2  # room for a doorway and its jambs
+    ]
+    order = rng.permutation(len(pairs))
+    group = {cell.name: cell.name for cell in cells}
+
+    def root(name: str) -> str:
+        while group[name] != name:
+            name = group[name]
+        return name
+
+    doors = []
+    for index in order:
+        a, b = pairs[index]
+        if root(a) != root(b):
+            group[root(a)] = root(b)
+            doors.append(pairs[index])
+        elif rng.random() < 0.25:
+            doors.append(pairs[index])
+    return _Layout(tuple(cells), frozenset(), tuple(doors))
+
+
+def _shared_edge_m(a: Rect, b: Rect) -> float:
+    """The length of the edge two touching rectangles share (0 if they do not touch)."""
+    for axis in (0, 1):
+        span = 1 - axis
+        if a[axis + 2] == b[axis] or b[axis + 2] == a[axis]:
+            return max(0.0, min(a[span + 2], b[span + 2]) - max(a[span], b[span]))
+    return 0.0
+
+
+def _varied_spec(rng: np.random.Generator) -> _StyleSpec:
+    """A style of its own for one varied scene."""
+
+    def kinds() -> tuple[str, ...]:
+        count = int(rng.integers(1, 4))
+        return tuple(str(k) for k in rng.choice(VARIED_KINDS, count, replace=False))
+
+    hues = rng.uniform(0.0, 1.0, int(rng.integers(5, 9)))
+    palette = tuple(
+        _rgba(
+            *(round(c, 3) for c in colorsys.hsv_to_rgb(hue, _u(rng, 0.15, 0.8), _u(rng, 0.3, 0.95)))
+        )
+        for hue in hues.tolist()
+    )
+    tint = tuple(_u(rng, 0.85, 1.0) for _ in range(3))
+    low_m = _u(rng, 2.3, 2.9)
+    clutter_kinds = ("box", "table", "shelf", "pillar", "pole", "lamp")
+    return _StyleSpec(
+        layout=_grid_layout,
+        wall_thickness_m=_u(rng, 0.08, 0.25),
+        ceiling_m=(low_m, round(low_m + 0.4, 2)),
+        look=_Look(kinds(), kinds(), kinds(), kinds(), palette, _rgba(*tint)),
+        clutter=tuple((kind, float(rng.uniform(0.5, 3.0))) for kind in clutter_kinds),
+        ducts_per_leg=(int(rng.integers(0, 2)), 2),
+    )
+
+
 def _rgba(r: float, g: float, b: float) -> Rgba:
     return (r, g, b, 1.0)
 
@@ -273,6 +368,12 @@ STYLES: dict[str, _StyleSpec] = {
     ),
 }
 STYLES["enfilade"] = dataclasses.replace(STYLES["train"], layout=_enfilade_layout)
+STYLES["varied"] = dataclasses.replace(
+    STYLES["train"],
+    layout=_grid_layout,
+    look=_Look(VARIED_KINDS, VARIED_KINDS, VARIED_KINDS, VARIED_KINDS, (), _rgba(1.0, 1.0, 1.0)),
+)
+"""(Its entry names what a varied scene may use; each scene draws its own style.)"""
 
 
 def generate_scene(seed: int, style: Style = "train", name: str | None = None) -> Scene:
@@ -280,7 +381,7 @@ def generate_scene(seed: int, style: Style = "train", name: str | None = None) -
 
     Args:
         seed: the seed.
-        style: ``train``, ``novel`` or ``enfilade`` (see the module docstring).
+        style: ``train``, ``novel``, ``enfilade`` or ``varied`` (the module docstring).
         name: the scene's name (default ``<style>-<seed>``).
 
     Raises:
@@ -290,8 +391,8 @@ def generate_scene(seed: int, style: Style = "train", name: str | None = None) -
     """
     if style not in STYLES:
         raise ValueError(f"unknown style {style!r}; known: {', '.join(STYLES)}")
-    spec = STYLES[style]
     rng = np.random.default_rng([seed, list(STYLES).index(style)])
+    spec = _varied_spec(rng) if style == "varied" else STYLES[style]
     for _ in range(MAX_ATTEMPTS):
         scene = _draw(rng, spec, name or f"{style}-{seed}")
         if _has_every_height(scene) and is_passable(scene):
@@ -666,7 +767,9 @@ def _place(
     if x1 - x0 < sx or y1 - y0 < sy:
         return None
     for _ in range(_PLACE_TRIES):
-        cx, cy = _u(rng, x0 + sx / 2, x1 - sx / 2), _u(rng, y0 + sy / 2, y1 - sy / 2)
+        # (max: a piece as wide as the region, to the rounding, has one place across it)
+        cx = _u(rng, x0 + sx / 2, max(x0 + sx / 2, x1 - sx / 2))
+        cy = _u(rng, y0 + sy / 2, max(y0 + sy / 2, y1 - sy / 2))
         if rng.random() < piece.against_wall:
             side = int(rng.integers(4))
             if side == 0:

@@ -6,7 +6,7 @@ Writes ``configs/scenes/<name>.yaml`` for every scene of every set in
 (:data:`sim.scene_gen_wild.WILD_SCENES`). With ``--extra FIRST LAST --out DIR`` it
 writes more training scenes instead, ``DIR/extra_I.yaml`` from seed ``100 + I`` for
 each I from FIRST to LAST (more scene variety for ``tools.datagen``), in the train style
-or, with ``--style enfilade``, as ``DIR/enfilade_I.yaml`` in the enfilade style.
+or, with ``--style enfilade`` or ``--style varied``, as ``DIR/STYLE_I.yaml`` in that style.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from sim.scene_gen_wild import WILD_SCENES, wild_yaml
 
 EXTRA_SEED_BASE = 100
 """``extra_I`` is generated from seed ``EXTRA_SEED_BASE + I`` (the train set uses 100-103)."""
-EXTRA_STYLES = ("train", "enfilade")
+EXTRA_STYLES = ("train", "enfilade", "varied")
 
 
 def main(argv: list[str] | None = None) -> int:

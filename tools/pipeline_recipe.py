@@ -63,7 +63,7 @@ class ScenesStage(Stage):
 
     kind: Literal["scenes"]
     extra: tuple[int, int]
-    style: Literal["train", "enfilade"] | None = None
+    style: Literal["train", "enfilade", "varied"] | None = None
     module: ClassVar[str] = "tools.make_scenes"
 
     def __post_init__(self) -> None:
@@ -74,7 +74,7 @@ class ScenesStage(Stage):
             )
 
     def products(self, folder: Path) -> tuple[Path, ...]:
-        prefix = "enfilade" if self.style == "enfilade" else "extra"
+        prefix = "extra" if self.style in (None, "train") else self.style
         first, last = self.extra
         return tuple(folder / f"{prefix}_{i}.yaml" for i in range(first, last + 1))
 

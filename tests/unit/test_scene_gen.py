@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -20,10 +21,12 @@ from sim.scene_files import SCENE_SETS, SCENES_DIR, load_scene
 from sim.scene_gen import (
     SET_PARAMS,
     STYLES,
+    VARIED_KINDS,
     generate_scene,
     generated_yaml,
     named_scene_params,
 )
+from sim.scene_gen_wild import WILD_TEXTURE_KINDS
 from sim.textures import TEXTURE_KINDS
 
 NAMED = [name for names in SCENE_SETS.values() for name in names]
@@ -241,3 +244,50 @@ def test_an_enfilade_layout_has_inner_rooms_reached_through_outer_ones(seed: int
                     reached.add(other)
                     frontier.append(other)
     assert reached == rooms
+
+
+def test_varied_scenes_each_draw_their_own_style_from_training_kinds_only() -> None:
+    scenes = [generate_scene(seed, "varied") for seed in range(30)]
+    assert scenes[4] == generate_scene(4, "varied")
+    kinds = set().union(*(texture_kinds(scene) for scene in scenes))
+    assert kinds <= set(VARIED_KINDS) and len(kinds) >= 6
+    held_out = {k for n in ("floor_kinds", "wall_kinds") for k in getattr(STYLES["novel"].look, n)}
+    assert not set(VARIED_KINDS) & (held_out | set(WILD_TEXTURE_KINDS))
+    thickness = {round(scene.walls[0].thickness_m, 2) for scene in scenes}
+    ceilings = [scene.ceiling.height_m for scene in scenes if scene.ceiling]
+    assert len(thickness) >= 10 and max(ceilings) - min(ceilings) > 0.5
+    palettes = [colors(scene) for scene in scenes[:5]]
+    assert all(not a & b for a, b in itertools.combinations(palettes, 2))  # drawn, not shared
+    rooms = [sum(room.kind == "room" for room in scene.rooms) for scene in scenes]
+    corridors = [sum(room.kind == "corridor" for room in scene.rooms) for scene in scenes]
+    assert min(rooms) == 2 and max(rooms) >= 5 and set(corridors) == {0, 1}
+    for scene in scenes:  # every layout passable, with something at every height
+        assert scene.tables and scene.pillars + scene.poles
+        assert len(scene.doorways()) >= sum(room.kind == "room" for room in scene.rooms) - 1
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_a_varied_layout_joins_every_cell_through_its_doors(seed: int) -> None:
+    layout = STYLES["varied"].layout(np.random.default_rng(seed))
+    cells = {cell.name for cell in layout.cells}
+    reached, frontier = {layout.cells[0].name}, [layout.cells[0].name]
+    while frontier:
+        cell = frontier.pop()
+        for pair in layout.doors:
+            if cell in pair:
+                other = pair[1] if pair[0] == cell else pair[0]
+                if other not in reached:
+                    reached.add(other)
+                    frontier.append(other)
+    assert reached == cells
+
+
+def test_make_scenes_writes_varied_scenes_and_a_recipe_names_them(tmp_path: Path) -> None:
+    from tools import make_scenes
+    from tools.pipeline_recipe import ScenesStage
+
+    argv = ["--extra", "30", "31", "--style", "varied", "--out", str(tmp_path)]
+    assert make_scenes.main(argv) == 0
+    stage = ScenesStage(name="s", kind="scenes", extra=(30, 31), style="varied")
+    assert sorted(stage.products(tmp_path)) == sorted(tmp_path.iterdir())
+    assert (tmp_path / "varied_31.yaml").read_text() == generated_yaml(131, "varied", "varied_31")
