@@ -235,8 +235,12 @@ class Recipe:
         )
 
     def sha256(self) -> str:
-        """Digest of the stages' settings (what a run folder was made with)."""
-        settings = [dataclasses.asdict(stage) for stage in self.stages]
+        """Digest of the stages' settings (what a run folder was made with); settings left
+        out do not count, so a setting added to a kind later keeps old runs' digests."""
+        settings = [
+            {key: value for key, value in dataclasses.asdict(stage).items() if value is not None}
+            for stage in self.stages
+        ]
         text = json.dumps({"version": self.version, "stages": settings}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 

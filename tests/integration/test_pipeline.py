@@ -19,6 +19,7 @@ from typing import Any
 import pytest
 import yaml
 
+from sim.scene_files import SCENE_SETS
 from tools import pipeline
 from tools.pipeline_recipe import DatagenStage, load_recipe
 
@@ -342,3 +343,25 @@ def test_takes_flag_reads_the_command_help() -> None:
     assert pipeline.takes_flag("tools.table1", "--json")
     assert not pipeline.takes_flag("tools.table1", "--ray")
     assert not pipeline.takes_flag("tools.table1", "--js")
+
+
+HELD_OUT_SETS = {"novel", "wild", "lab", *SCENE_SETS["novel"], *SCENE_SETS["wild"]}
+
+
+@pytest.mark.parametrize("recipe", sorted((ROOT / "configs").glob("pipeline*.yaml")), ids=str)
+def test_no_recipe_trains_on_a_scene_it_judges_the_model_on(
+    recipe: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Held-out sets and the generated scenes an evaluation flies never reach a stage that
+    pretrains, makes data or trains; the recipe resolves to its commands."""
+    monkeypatch.chdir(ROOT)
+    stages = load_recipe(recipe).stages
+    training = {
+        name for stage in stages if stage.kind in ("pretrain", "datagen") for name in stage.scenes
+    }
+    judged = {name for stage in stages if stage.kind == "evaluate" for name in stage.scenes}
+    generated = {stage.name for stage in stages if stage.kind == "scenes"}
+    assert not training & HELD_OUT_SETS
+    assert not training & judged & generated
+    assert pipeline.main(["--out", "runs/never-made", "--config", str(recipe), "--dry-run"]) == 0
+    assert "would run" in capsys.readouterr().out
