@@ -96,8 +96,23 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--camera-format", choices=("jpeg", "raw"), default="jpeg", help="AI-deck frame encoding"
     )
-    parser.add_argument("--jpeg-quality", type=int, default=80, help="AI-deck JPEG quality (0-100)")
-    parser.add_argument("--camera-noise", type=float, default=2.0, help="grey levels (std)")
+    parser.add_argument(
+        "--camera-model",
+        choices=("render", "aideck"),
+        default="render",
+        help="the images: the render with noise (colour JPEG or Bayer raw), or the AI-deck's "
+        "own frames from its image model with the profile's lens and sensor (sim.aideck_sensor)",
+    )
+    parser.add_argument(
+        "--jpeg-quality",
+        type=int,
+        help="AI-deck JPEG quality, 1-100 (default 80; aideck: 50, the deck's encoder's)",
+    )
+    parser.add_argument(
+        "--camera-noise",
+        type=float,
+        help="noise, grey levels (std; default 2; aideck: its read noise at unit gain, 1)",
+    )
     parser.add_argument(
         "--reboot-on-disconnect",
         action="store_true",
@@ -142,13 +157,13 @@ def _check_numbers(args: argparse.Namespace) -> None:
         "--mocap-latency-ms": args.mocap_latency_ms,
         "--camera-noise": args.camera_noise,
     }.items():
-        if not 0.0 <= value <= 1000.0:
+        if value is not None and not 0.0 <= value <= 1000.0:
             raise ValueError(f"{flag} must be in [0, 1000], got {value}")
     if not 0.0 <= args.mocap_dropout_percent <= 100.0:
         raise ValueError(
             f"--mocap-dropout-percent must be in [0, 100], got {args.mocap_dropout_percent}"
         )
-    if not 1 <= args.jpeg_quality <= 100:
+    if args.jpeg_quality is not None and not 1 <= args.jpeg_quality <= 100:
         raise ValueError(f"--jpeg-quality must be in [1, 100], got {args.jpeg_quality}")
     ports = {
         "--bus-port": args.bus_port,
@@ -183,15 +198,17 @@ def _stand_ins(
         )
     if not args.no_camera:
         host, port = profile.camera.tcp_address
+        deck = args.camera_model == "aideck"
         camera = CameraSettings(
             host,
             port,
             profile.camera,
             args.camera_rate_hz,
             args.camera_format,
-            args.jpeg_quality,
-            args.camera_noise,
+            args.jpeg_quality or (50 if deck else 80),
+            args.camera_noise if args.camera_noise is not None else (1.0 if deck else 2.0),
             args.seed,
+            args.camera_model,
         )
         camera_faults = [f for f in faults if f.target == "camera"]
         stand_ins.append(("camera", run_camera, (camera, str(args.scene), bus, camera_faults)))

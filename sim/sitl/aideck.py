@@ -10,12 +10,18 @@ Image header ``<BHHBBIIhhhI``: magic 0xBC, width, height, depth (bytes per pixel
 format (0 raw, 1 JPEG), size, timestamp (ms of simulated time), the vehicle's x, y, z
 (mm) and compressed attitude at the exposure.
 
-Formats: ``raw`` is the sensor's Bayer mosaic, 1 byte per pixel, red at (0, 0), which
-OpenCV turns back to colour with ``COLOR_BayerBG2BGR`` (as the AI-deck viewer does);
-``jpeg`` is a colour JPEG (depth 3). Every image has Gaussian sensor noise, so no two
-are alike unless the camera freezes. Differs from the AI-deck: its JPEG encoder
-compresses the raw mosaic as a grey image; the colour JPEG here is what a colour
-pipeline on the GAP8 would send. The image is rendered at the instant it is sent.
+Two image models (``CameraSettings.model``):
+
+- ``aideck``: the deck's own frames, from the image model of ``sim.aideck_sensor`` with
+  the profile's lens and sensor (distortion, rolling shutter and motion blur from the
+  vehicle's rates, auto exposure, noise): ``raw`` is the sensor's pixels, grey or the
+  RGGB mosaic, one byte each; ``jpeg`` the deck's greyscale JPEG of them (depth 1).
+- ``render``: the pinhole render itself with Gaussian noise: ``raw`` its Bayer mosaic
+  (red at (0, 0), which OpenCV turns back to colour with ``COLOR_BayerBG2BGR``, as the
+  AI-deck viewer does), ``jpeg`` a colour JPEG (depth 3), what a colour pipeline on the
+  GAP8 would send.
+
+The image is rendered at the instant it is sent.
 
 Faults: ``camera-freeze`` (the last image again, with fresh timestamps) and
 ``camera-disconnect`` (clients dropped, new connections closed at once).
@@ -35,10 +41,10 @@ import numpy as np
 import pybullet as p
 import zmq
 
-from flight.camera_config import CameraConfig
 from flight.faults import FaultSchedule
+from flight.hardware_profile import CameraStreamConfig
 from flight.types import Pose
-from sim.aideck_sensor import bayer_mosaic
+from sim.aideck_sensor import AiDeckSensor, SensorSettings, bayer_mosaic, encode_frame
 from sim.camera import SimCamera
 from sim.scene import Scene
 from sim.scene_build import build_scene
@@ -61,13 +67,15 @@ class CameraSettings:
 
     host: str
     port: int
-    camera: CameraConfig
+    camera: CameraStreamConfig
     rate_hz: float = 10.0
     image_format: ImageFormat = "jpeg"
     jpeg_quality: int = 80
     noise_levels: float = 2.0
-    """Standard deviation of the sensor noise, in grey levels."""
+    """Standard deviation of the sensor noise, in grey levels (``aideck``: the read noise
+    at unit gain)."""
     seed: int = 0
+    model: Literal["render", "aideck"] = "render"
 
 
 def cpx_packet(payload: bytes) -> bytes:
@@ -131,6 +139,16 @@ class AiDeckStreamer:
         build_scene(self._client, scene, floor)
         self._truth: Truth | None = None
         self._camera = SimCamera(self._client, settings.camera, self._pose, self._now_s)
+        self._sensor = (
+            AiDeckSensor(
+                self._client,
+                settings.camera,
+                SensorSettings(read_noise_levels=settings.noise_levels),
+                settings.seed,
+            )
+            if settings.model == "aideck"
+            else None
+        )
         self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self._listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self._listener.bind((settings.host, settings.port))
@@ -200,10 +218,7 @@ class AiDeckStreamer:
         if self._faults.active("camera-freeze", now_s) and self._frozen is not None:
             image = self._frozen
         else:
-            rgb, _ = self._camera.render(self._pose())
-            noise = self._rng.normal(0.0, self.settings.noise_levels, rgb.shape)
-            rgb = np.clip(rgb + noise, 0, 255).astype(np.uint8)
-            image = encode_image(rgb, self._format, self.settings.jpeg_quality)
+            image = self._image()
             self._frozen = image
         data, fmt, depth = image
         camera = self.settings.camera
@@ -216,3 +231,15 @@ class AiDeckStreamer:
             except OSError:
                 client.close()
                 self._clients.remove(client)
+
+    def _image(self) -> tuple[bytes, int, int]:
+        """A new image: its bytes, format code and depth."""
+        if self._sensor is not None:
+            assert self._truth is not None
+            pixels = self._sensor.capture(self._pose(), self._truth.body_rates_radps)
+            image = encode_frame(pixels, self._format, self.settings.jpeg_quality)
+            return image.data, image.fmt, 1
+        rgb, _ = self._camera.render(self._pose())
+        noise = self._rng.normal(0.0, self.settings.noise_levels, rgb.shape)
+        rgb = np.clip(rgb + noise, 0, 255).astype(np.uint8)
+        return encode_image(rgb, self._format, self.settings.jpeg_quality)

@@ -24,7 +24,7 @@ import zmq
 from flight.faults import Fault, FaultSchedule
 
 TRUTH, FAULT, CAMERA, NAVIGATION = b"truth", b"fault", b"camera", b"navigation"
-_TRUTH_FORMAT = "<13d"
+_TRUTH_FORMAT = "<16d"
 
 
 @dataclass(frozen=True)
@@ -35,6 +35,7 @@ class Truth:
     position_m: np.ndarray
     quat_xyzw: np.ndarray
     velocity_mps: np.ndarray
+    body_rates_radps: np.ndarray
     motors_running: bool
     collided: bool
 
@@ -46,6 +47,7 @@ class Truth:
             *self.position_m,
             *self.quat_xyzw,
             *self.velocity_mps,
+            *self.body_rates_radps,
             float(self.motors_running),
             float(self.collided),
         )
@@ -59,8 +61,9 @@ class Truth:
             np.array(values[1:4]),
             np.array(values[4:8]),
             np.array(values[8:11]),
-            bool(values[11]),
-            bool(values[12]),
+            np.array(values[11:14]),
+            bool(values[14]),
+            bool(values[15]),
         )
 
 

@@ -282,6 +282,7 @@ class SitlWorld:
             state.position_m,
             state.quat_xyzw,
             state.velocity_mps,
+            state.body_rates_radps,
             self.physics.motors_running,
             self.collided,
         )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import struct
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -12,8 +13,13 @@ from cflib.cpx import CPX, CPXFunction
 from cflib.cpx.transports import SocketTransport
 from sitl_clients import PROFILE, Mocap, distance, position
 
+from flight.camera import AiDeckCamera, NetworkView
+from flight.hardware_profile import load_flight_profile
+from flight.sim_profile import load_sim_profile
+from sim.aideck_sensor import NOMINAL_LENS
 from sim.sitl.aideck import FORMAT_JPEG, FORMAT_RAW, HEADER_FORMAT, IMAGE_MAGIC
 from sim.sitl.bus import ControlClient
+from sim.sitl.launch import SitlProcess
 
 HEADER_BYTES = struct.calcsize(HEADER_FORMAT)
 
@@ -76,3 +82,59 @@ def test_cpx_client_decodes_jpeg_and_raw_bayer_frames(control: ControlClient) ->
     finally:
         control.request("camera-format", format="jpeg")
         cpx.close()
+
+
+DECK_PORTS = {"radio": 19859, "bus": 19893, "control": 19894, "frames": 19895, "camera": 15030}
+
+
+def test_the_deck_model_streams_the_decks_own_frames_to_flight_fly(tmp_path: Path) -> None:
+    """``--camera-model aideck``: a monochrome deck's 324 x 244 frames, raw and as its
+    greyscale JPEG, read by flight.fly's AiDeckCamera and seen through its NetworkView."""
+    lens = NOMINAL_LENS
+    profile_path = tmp_path / "deck.yaml"
+    profile_path.write_text(
+        "version: 1\n"
+        f"radio: {{uri: 'udp://127.0.0.1:{DECK_PORTS['radio']}'}}\n"
+        "mocap: {system: optitrack, host: 127.0.0.1, port_command: 15530, rigid_body: cf1}\n"
+        f"camera: {{source: 'tcp://127.0.0.1:{DECK_PORTS['camera']}', width_px: {lens.width_px}, "
+        f"height_px: {lens.height_px}, horizontal_fov_deg: {lens.horizontal_fov_deg}, "
+        f"distortion: {list(lens.distortion)}, sensor: mono}}\n"
+        "geofence: {min_m: [-1.5, -2.0, 0], max_m: [4.5, 3.0, 2.5]}\n"
+    )
+    ports = [f"--{name}-port={DECK_PORTS[name]}" for name in ("bus", "control", "frames")]
+    sitl = SitlProcess(
+        tmp_path / "sitl.log",
+        *("--config", str(profile_path), *ports, "--no-mocap"),
+        *("--camera-model", "aideck", "--camera-format", "raw"),
+    )
+    profile = load_flight_profile(profile_path)
+    camera = AiDeckCamera(profile.camera, time.monotonic)
+    try:
+        camera.start()
+        deadline = time.monotonic() + 20.0
+        while camera.latest() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        frame = camera.latest()
+        assert frame is not None, camera.error
+        assert frame.rgb.shape == (244, 324, 3)
+        assert (frame.rgb[:, :, 0] == frame.rgb[:, :, 2]).all()  # monochrome
+        assert 45.0 < frame.rgb.mean() < 75.0  # the auto exposure's target, 60 levels
+        view = NetworkView(profile.camera, load_sim_profile().camera)(frame).rgb
+        assert view.shape == (128, 128, 3) and view.std() > 5.0
+        assert view[:15].max() == 0 and view[-15:].max() == 0  # no image above and below
+        control = ControlClient(f"tcp://127.0.0.1:{DECK_PORTS['control']}")
+        control.request("camera-format", format="jpeg")
+        cpx = CPX(SocketTransport("127.0.0.1", DECK_PORTS["camera"]))
+        try:
+            for _ in range(3):  # skip what was on the way before the switch
+                header, data = read_image(cpx)
+                if header[4] == FORMAT_JPEG:
+                    break
+        finally:
+            cpx.close()
+        assert header[1:5] == (324, 244, 1, FORMAT_JPEG)  # the deck's greyscale JPEG
+        grey = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+        assert grey.shape == (244, 324) and 45.0 < grey.mean() < 75.0
+    finally:
+        camera.stop()
+        assert sitl.stop() == 0, sitl.log.read_text()[-2000:]
