@@ -19,8 +19,10 @@ not cached yet, ``ENCODE_WORKERS`` flights are encoded at once (each on its own
 thread), the encoder runs with its batch norms folded into its convolutions, and a
 recoloured look's gamma and gain go through a table of the 256 values (the same looks,
 bit for bit); the features of every view are one float16 array, standardised once into
-bfloat16, and the decoder's layers run in bfloat16 under autocast (weights, fused AdamW
-and the loss in float32). Torch runs on its default threads (``--threads``: 1 where
+the decoder's precision: bfloat16 under autocast (weights, fused AdamW and the loss in
+float32) where the CPU computes it natively (AVX-512 BF16 or AMX), float32 elsewhere,
+where bfloat16 is emulated and a decoder step twelve times slower (``--precision``; the
+model card records which). Torch runs on its default threads (``--threads``: 1 where
 other work shares the cores, as two then stall each other). The learning rate falls
 along half a cosine to 0 at the last of 20 epochs (``--schedule``; the paper keeps it
 constant): on the faithful vehicle's data (214,667 samples) that kept a validation MSE
@@ -76,6 +78,7 @@ COLOUR_COPIES = 2  # recoloured copies of every sample (the shipped model's sett
 PATIENCE_EPOCHS = 0  # early stopping off by default
 SCHEDULES = ("constant", "cosine")  # the learning rate over the epochs
 SCHEDULE = "cosine"  # 20 epochs of it beat 40 at the constant rate (docs/results.md)
+PRECISIONS = ("auto", "bfloat16", "float32")  # the decoder's arithmetic; auto: see native_bfloat16
 ENCODE_BATCH = 64  # images per encoder call (faster than larger batches here)
 ENCODE_WORKERS = 2  # flights encoded at once, sharing the caller's torch threads
 CHUNK_ROWS = 2048  # rows at a time when standardising the inputs (a buffer in cache)
@@ -94,6 +97,8 @@ class TrainSettings:
             loss (0: run every epoch).
         schedule: ``constant`` keeps ``learning_rate``; ``cosine`` lowers it step by
             step along half a cosine, from ``learning_rate`` to 0 at the last epoch.
+        precision: the decoder's arithmetic: ``bfloat16`` (autocast), ``float32``, or
+            ``auto``: bfloat16 where :func:`native_bfloat16`, float32 elsewhere.
     """
 
     batch_size: int = BATCH_SIZE
@@ -101,10 +106,24 @@ class TrainSettings:
     weight_decay: float = WEIGHT_DECAY
     patience_epochs: int = PATIENCE_EPOCHS
     schedule: str = SCHEDULE
+    precision: str = "auto"
 
     def __post_init__(self) -> None:
         if self.schedule not in SCHEDULES:
             raise ValueError(f"schedule {self.schedule!r}: allowed are {', '.join(SCHEDULES)}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision {self.precision!r}: allowed are {', '.join(PRECISIONS)}")
+
+    def resolved(self) -> TrainSettings:
+        """These settings with ``auto`` precision made concrete for this CPU."""
+        if self.precision != "auto":
+            return self
+        return replace(self, precision="bfloat16" if native_bfloat16() else "float32")
+
+    @property
+    def dtype(self) -> torch.dtype:
+        """The decoder's arithmetic as a torch dtype (precision resolved first)."""
+        return torch.bfloat16 if self.resolved().precision == "bfloat16" else torch.float32
 
     def rate_at(self, step: int, steps: int) -> float:
         """The learning rate of optimiser step ``step`` of ``steps`` in all."""
@@ -114,6 +133,13 @@ class TrainSettings:
 
 
 DEFAULT_SETTINGS = TrainSettings()
+
+
+def native_bfloat16() -> bool:
+    """Whether this CPU does bfloat16 arithmetic in hardware (AVX-512 BF16 or AMX); torch
+    emulates it elsewhere, slower than float32."""
+    checks = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")
+    return any(getattr(torch.cpu, name, lambda: False)() for name in checks)
 
 
 def recoloured(images: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -301,6 +327,7 @@ def train_decoder(
     Raises:
         ValueError: the state at ``resume_path`` belongs to other data or settings.
     """
+    settings = settings.resolved()
     fingerprint = _fingerprint(features, state, targets, validation, epochs, seed, config, settings)
     torch.manual_seed(seed)
     x = torch.from_numpy(features)
@@ -312,7 +339,7 @@ def train_decoder(
     mean, std = _input_statistics(x, s, train_index)
     decoder.input_mean.copy_(mean)
     decoder.input_std.copy_(std.clamp_min(1e-3))
-    inputs = _standardised(decoder, x, s)
+    inputs = _standardised(decoder, x, s, settings.dtype)
     optimiser = torch.optim.AdamW(
         decoder.parameters(),
         lr=settings.learning_rate,
@@ -355,7 +382,7 @@ def train_decoder(
             for group in optimiser.param_groups:
                 group["lr"] = settings.rate_at(epoch * steps_per_epoch + step, total_steps)
             batch = order[start : start + settings.batch_size]
-            with torch.autocast("cpu", dtype=torch.bfloat16):
+            with _autocast(inputs.dtype):
                 predicted = _outputs(decoder, inputs.index_select(0, batch))
             loss = torch.nn.functional.mse_loss(predicted, y[batch])
             optimiser.zero_grad()
@@ -468,16 +495,23 @@ def _mse(
     total = 0.0
     for i in range(0, len(index), 4096):
         chunk = index[i : i + 4096]
-        with torch.autocast("cpu", dtype=torch.bfloat16):
+        with _autocast(inputs.dtype):
             predicted = _outputs(decoder, inputs.index_select(0, chunk))
         total += float(torch.nn.functional.mse_loss(predicted, y[chunk], reduction="sum"))
     return total / (len(index) * y.shape[1])
 
 
-def _standardised(decoder: WaypointDecoder, x: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
-    """The decoder's inputs [x, s] (N, F + 8) standardised by its statistics, in bfloat16
-    (what its first layer gets under autocast), computed once for every epoch."""
-    inputs = torch.empty((len(x), x.shape[1] + s.shape[1]), dtype=torch.bfloat16)
+def _autocast(dtype: torch.dtype) -> torch.autocast:
+    """The decoder's layers in ``dtype``: autocast to bfloat16, or off for float32."""
+    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=dtype == torch.bfloat16)
+
+
+def _standardised(
+    decoder: WaypointDecoder, x: torch.Tensor, s: torch.Tensor, dtype: torch.dtype
+) -> torch.Tensor:
+    """The decoder's inputs [x, s] (N, F + 8) standardised by its statistics, in ``dtype``
+    (what its first layer gets), computed once for every epoch."""
+    inputs = torch.empty((len(x), x.shape[1] + s.shape[1]), dtype=dtype)
     for start, rows in zip(
         range(0, len(x), CHUNK_ROWS), _chunks(x, s, torch.arange(len(x))), strict=True
     ):
@@ -486,8 +520,8 @@ def _standardised(decoder: WaypointDecoder, x: torch.Tensor, s: torch.Tensor) ->
 
 
 def _outputs(decoder: WaypointDecoder, inputs: torch.Tensor) -> torch.Tensor:
-    """``decoder.encoded`` (B, 5) of inputs it has standardised already (B, F + 8); under
-    autocast its layers run in bfloat16 and its outputs in float32."""
+    """``decoder.encoded`` (B, 5) of inputs it has standardised already (B, F + 8), in
+    float32 (its layers in bfloat16 under autocast)."""
     if decoder.config.feature_dropout > 0:
         features = decoder.feature_dropout(inputs[:, : decoder.feature_size])
         inputs = torch.cat([features, inputs[:, decoder.feature_size :]], dim=1)
@@ -552,6 +586,7 @@ def train_model(
         features = _view_features(encoder, name, folders, per_folder, samples, views)
         state, targets = _view_labels(samples, views)
         threads_used = torch.get_num_threads()
+        settings = settings.resolved()  # the card says which precision it ran in
         setup_s = time.monotonic() - started_s
         decoder, history = train_decoder(
             features,
@@ -726,6 +761,13 @@ def main(argv: list[str] | None = None) -> int:
         help="learning rate over the epochs: constant, or cosine down to 0 at the last",
     )
     parser.add_argument(
+        "--precision",
+        choices=PRECISIONS,
+        default=DEFAULT_SETTINGS.precision,
+        help="the decoder's arithmetic (auto: bfloat16 where the CPU has it natively, "
+        "float32 elsewhere)",
+    )
+    parser.add_argument(
         "--threads",
         type=at_least(1),
         help="torch CPU threads (default: torch's, one per core; 1 where other work shares "
@@ -743,7 +785,10 @@ def main(argv: list[str] | None = None) -> int:
             encoder_kind=args.encoder_kind,
             colour_copies=args.colour_copies,
             settings=replace(
-                DEFAULT_SETTINGS, patience_epochs=args.patience, schedule=args.schedule
+                DEFAULT_SETTINGS,
+                patience_epochs=args.patience,
+                schedule=args.schedule,
+                precision=args.precision,
             ),
             threads=args.threads,
         )

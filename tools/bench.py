@@ -10,6 +10,7 @@ Benchmarks:
     expert: one goal's Fast Marching field and slope-limited paths in the novel scene,
         time and candidates per decision.
     perception: the learned policy's step, its encoder and decoder, the paper's ResNet-50 encoder.
+    precision: the decoder's training steps per second in bfloat16 and in float32.
     recorder: the flight loop's tick latency with and without a flight log, same flights.
     sitl: the sim.sitl stand-ins through cflib, motioncapture and CPX (connect, log, rates).
     stream: flight.fly's setpoint stream through sim.sitl, quiet and beside ``--load N``
@@ -35,6 +36,7 @@ from tools import (
     bench_expert,
     bench_perception,
     bench_planner,
+    bench_precision,
     bench_ray,
     bench_recorder,
     bench_sim,
@@ -49,6 +51,7 @@ BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
     "expert": bench_expert.run,
     "perception": bench_perception.run,
     "planner": bench_planner.run,
+    "precision": bench_precision.run,
     "ray": bench_ray.ray_overhead,
     "recorder": bench_recorder.run,
     "sim": bench_sim.run,

@@ -48,6 +48,7 @@ from perception.train import (
     folded_batch_norms,
     mirror_inputs,
     mirror_waypoints,
+    native_bfloat16,
     recoloured,
     train_decoder,
     train_model,
@@ -265,6 +266,15 @@ def test_the_cosine_schedule_falls_from_the_rate_to_zero_and_the_constant_one_st
         TrainSettings(schedule="linear")
 
 
+def test_auto_precision_is_bfloat16_only_where_the_cpu_has_it() -> None:
+    resolved = TrainSettings().resolved()
+    assert resolved.precision == ("bfloat16" if native_bfloat16() else "float32")
+    assert resolved.dtype == (torch.bfloat16 if native_bfloat16() else torch.float32)
+    assert TrainSettings(precision="float32").resolved().precision == "float32"
+    with pytest.raises(ValueError, match="allowed are auto, bfloat16, float32"):
+        TrainSettings(precision="float16")
+
+
 RESUMABLE_TRAINING = """
 import sys
 from pathlib import Path
@@ -351,7 +361,8 @@ def test_a_resume_file_of_another_training_is_refused(tmp_path: Path) -> None:
         )
 
 
-def test_the_validation_loss_is_that_of_the_decoder_as_flown() -> None:
+@pytest.mark.parametrize("precision", ["bfloat16", "float32"])
+def test_the_validation_loss_is_that_of_the_decoder_as_flown(precision: str) -> None:
     rng = np.random.default_rng(2)
     count = 2000
     goal = rng.uniform(-3.0, 3.0, (count, 3))
@@ -359,12 +370,12 @@ def test_the_validation_loss_is_that_of_the_decoder_as_flown() -> None:
     targets = np.column_stack([np.tanh(goal) * 0.8, np.arctan2(goal[:, 1], goal[:, 0])])
     features = (rng.normal(size=(count, 48)) * 3.0 + 1.0).astype(np.float16)
     validation = np.arange(count) % 4 == 0
-    settings = TrainSettings(batch_size=64, learning_rate=1e-3)
+    settings = TrainSettings(batch_size=64, learning_rate=1e-3, precision=precision)
     decoder, history = train_decoder(
         features, state, targets, validation, 6, 0, DecoderConfig(hidden_size=32), None, settings
     )
     # The kept decoder, run in float32 on the raw features as a policy runs it, gives the
-    # best epoch's validation loss (which training measures on bfloat16 layers).
+    # best epoch's validation loss (which training measures in its own precision).
     with torch.no_grad():
         predicted = decoder.encoded(
             torch.from_numpy(features[validation]).float(), torch.from_numpy(state[validation])
