@@ -53,6 +53,7 @@ from flight.mocap import MocapError, MocapPoseSource
 from flight.pacing import WallClock
 from flight.perception_worker import PerceptionError, RemotePolicy, WorkerProcess
 from flight.preflight import CheckResult, PreflightInputs, format_table, run_checks
+from flight.realtime import LOOP_PRIORITY, realtime
 from flight.sim_profile import SimProfile, load_sim_profile
 from flight.types import VehicleState
 from flightlog.provenance import flight_metadata, git_revision
@@ -65,6 +66,10 @@ FIRST_FRAME_TIMEOUT_S = 4.0
 FIRST_POSE_TIMEOUT_S = 4.0
 GIL_SWITCH_INTERVAL_S = 0.0005
 FLIGHT_NICENESS = -10
+NOT_REALTIME = (
+    "the loop runs under the ordinary scheduler (SCHED_FIFO needs root, CAP_SYS_NICE or an "
+    "rtprio limit): the stream may stutter beside other work"
+)
 """The flight's priority where the OS allows it (root, or CAP_SYS_NICE): every thread
 started after it (cflib's, mocap's) inherits it, so the stream keeps its pace beside other
 work on the laptop."""
@@ -305,7 +310,9 @@ class HardwareFlight:
             switch_interval_s = sys.getswitchinterval()
             sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)  # the loop thread waits less
             try:
-                with interrupts:
+                with interrupts, realtime(LOOP_PRIORITY) as granted:
+                    if not granted:
+                        self.events.event(self.clock.now_s(), "priority", NOT_REALTIME, "warning")
                     self.navigation_started_s = self.clock.now_s()
                     result = loop.fly_to(goal)
                     if result.outcome in ("timeout", "holding"):

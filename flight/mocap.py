@@ -22,6 +22,7 @@ import numpy as np
 
 from flight.frames import tilt_rad
 from flight.hardware_profile import MocapConfig
+from flight.realtime import MOCAP_PRIORITY, make_realtime
 from flight.types import Pose
 
 RATE_WINDOW_S = 1.0
@@ -131,6 +132,7 @@ class MocapPoseSource:
         return pose
 
     def _read(self, client: object) -> None:
+        make_realtime(MOCAP_PRIORITY)  # where allowed: poses forwarded the moment they arrive
         name = self._config.rigid_body
         while not self._stop.is_set():
             client.waitForNextFrame()  # type: ignore[attr-defined]

@@ -3,6 +3,7 @@ client's timeout, the checks before take-off, the profile's validation."""
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from pathlib import Path
@@ -19,6 +20,7 @@ from flight.hardware_profile import SITL_PROFILE, CameraStreamConfig, load_fligh
 from flight.interfaces import Telemetry
 from flight.perception_worker import PerceptionError, RemotePolicy
 from flight.preflight import PreflightInputs, format_table, run_checks
+from flight.realtime import LOOP_PRIORITY, realtime
 from flight.types import Frame, Observation, Pose, VehicleState
 from sim.aideck_sensor import bayer_mosaic
 from sim.sitl.aideck import FORMAT_JPEG, FORMAT_RAW, encode_image
@@ -144,3 +146,11 @@ def test_flight_profile_errors_name_the_file_and_key(tmp_path: Path) -> None:
     bad.write_text(text.replace("rigid_body: cf1", "rigid_body: cf1\n  rate: 3"))
     with pytest.raises(ConfigError, match=r"unknown key 'mocap\.rate'"):
         load_flight_profile(bad)
+
+
+def test_the_loop_thread_runs_realtime_where_allowed_and_gets_its_policy_back() -> None:
+    before = os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+    with realtime(LOOP_PRIORITY) as granted:
+        inside = os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+    assert inside == ((os.SCHED_FIFO, LOOP_PRIORITY) if granted else before)
+    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before
