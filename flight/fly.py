@@ -66,13 +66,13 @@ FIRST_FRAME_TIMEOUT_S = 4.0
 FIRST_POSE_TIMEOUT_S = 4.0
 GIL_SWITCH_INTERVAL_S = 0.0005
 FLIGHT_NICENESS = -10
+"""The flight's priority where the OS allows it (root, or CAP_SYS_NICE): every thread
+started after it (cflib's, mocap's) inherits it, so the stream keeps its pace beside other
+work on the laptop."""
 NOT_REALTIME = (
     "the loop runs under the ordinary scheduler (SCHED_FIFO needs root, CAP_SYS_NICE or an "
     "rtprio limit): the stream may stutter beside other work"
 )
-"""The flight's priority where the OS allows it (root, or CAP_SYS_NICE): every thread
-started after it (cflib's, mocap's) inherits it, so the stream keeps its pace beside other
-work on the laptop."""
 TELEMETRY_LOG_PERIOD_S = 0.1
 PROGRESS_PERIOD_S = 1.0
 PHASES = frozenset(

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 from flight.camera_config import CameraConfig
 from flight.config import load_config
@@ -15,7 +15,7 @@ from flight.loop import NavigationConfig
 from planning.expert_config import ExpertConfig
 
 CameraModel = Literal["ideal", "aideck-mono", "aideck-color"]
-CAMERA_MODELS: tuple[CameraModel, ...] = ("ideal", "aideck-mono", "aideck-color")
+CAMERA_MODELS: tuple[CameraModel, ...] = get_args(CameraModel)
 
 DEFAULT_PROFILE = Path(__file__).resolve().parent.parent / "configs" / "sim.yaml"
 

@@ -110,8 +110,6 @@ class AiDeckSensor:
             np.exp(self._rng.normal(0.0, settings.light_spread))
         )
         self._gain: float | None = None
-        pitch = np.radians(lens.pitch_deg)
-        self._up_body = np.array([-np.sin(pitch), 0.0, np.cos(pitch)])
 
     @property
     def gain(self) -> float | None:
@@ -123,7 +121,7 @@ class AiDeckSensor:
         while the body turns at ``body_rates_radps``."""
         rgb, _ = self.renderer.render(pose)
         rates = np.asarray(body_rates_radps, dtype=float)
-        yaw_px_s = self._focal_px * float(rates @ self._up_body)  # the image moves right
+        yaw_px_s = self._focal_px * float(rates @ self.renderer.up_body)  # the image moves right
         pitch_px_s = -self._focal_px * float(rates[1])  # and up when pitching down
         light = _motion_blur(rgb, yaw_px_s, pitch_px_s, self.settings.exposure_s)
         map_x = self._map_x - yaw_px_s * self._row_delay_s

@@ -30,7 +30,8 @@ class PinholeRenderer:
         pitch = np.radians(config.pitch_deg)
         # Camera axes in the body frame: forward tilted up by the pitch, and its up vector.
         self._forward_body = np.array([np.cos(pitch), 0.0, np.sin(pitch)])
-        self._up_body = np.array([-np.sin(pitch), 0.0, np.cos(pitch)])
+        self.up_body = np.array([-np.sin(pitch), 0.0, np.cos(pitch)])
+        """The camera's up axis in the body frame."""
 
     def render(self, pose: Pose, depth: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """The view from the body pose ``pose``: RGB (H, W, 3) uint8 and, with ``depth``,
@@ -40,7 +41,7 @@ class PinholeRenderer:
         view = p.computeViewMatrix(
             cameraEyePosition=eye,
             cameraTargetPosition=eye + rotation @ self._forward_body,
-            cameraUpVector=rotation @ self._up_body,
+            cameraUpVector=rotation @ self.up_body,
         )
         width, height = self._config.width_px, self._config.height_px
         _, _, rgba, buffer, _ = p.getCameraImage(

@@ -590,8 +590,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--relight",
         type=fraction(),
         default=0.0,
-        help="fraction of flights lit by a random light: direction, colour, shading, "
-        "shadows (sim.lighting)",
+        help="fraction of flights lit by a random light: direction, colour, shading (sim.lighting)",
     )
     parser.add_argument(
         "--camera-jitter",

@@ -60,8 +60,8 @@ def shipped_files(run: Path) -> dict[str, Path]:
     return files
 
 
-def check_run(run: Path) -> dict[str, object]:
-    """The run's manifest, once every file to ship is there and as it records.
+def check_run(run: Path) -> None:
+    """Check that every file to ship is there and as the run's manifest records it.
 
     Raises:
         ShipError: not a run of the default recipe, or a file missing or changed.
@@ -78,7 +78,6 @@ def check_run(run: Path) -> dict[str, object]:
         sha = next((v for k, v in recorded.items() if k.endswith(f"{stage}/{file}")), None)
         if not (run / name).is_file() or sha != file_sha256(run / name):
             raise ShipError(f"{run / name} is missing or not what the manifest records")
-    return manifest
 
 
 def ship(run: Path, root: Path = ROOT) -> list[Path]:
