@@ -14,7 +14,15 @@ from flight.failsafe import FailsafeConfig
 from flight.loop import NavigationConfig
 from planning.expert_config import ExpertConfig
 
-CameraModel = Literal["ideal", "aideck-mono", "aideck-color"]
+CameraModel = Literal[
+    "ideal",
+    "aideck-mono",
+    "aideck-color",
+    "aideck-mono-full",
+    "aideck-color-full",
+    "aideck-mono-half",
+    "aideck-color-half",
+]
 CAMERA_MODELS: tuple[CameraModel, ...] = get_args(CameraModel)
 
 DEFAULT_PROFILE = Path(__file__).resolve().parent.parent / "configs" / "sim.yaml"
@@ -37,9 +45,11 @@ class SimProfile:
         geofence_margin_m: a scene without a ``geofence`` of its own is fenced this far
             inside its walls, floor and ceiling, and waypoints stay this much further in.
         camera_model: what the camera's images are made as: ``ideal`` (the pinhole render
-            itself) or the AI-deck's frame, ``aideck-mono`` or ``aideck-color``, seen
-            through the network's view as ``flight.fly`` sees a real one
-            (``sim.aideck_sensor``).
+            itself) or the AI-deck's frame seen through the network's view as
+            ``flight.fly`` sees a real one (``sim.aideck_sensor``): ``aideck-mono`` or
+            ``aideck-color`` (the sensor), as the stock streamer's 324 x 244 window, or
+            with ``-full`` (the whole 324 x 324 array) or ``-half`` (the whole array
+            binned to 162 x 162).
         trajectory: how each plan reaches the vehicle: ``stream`` (full-state setpoints at
             the loop's rate; the shipped data and reports were made so) or ``upload`` (to
             the high-level commander, which flies it onboard: ``flight.fly``'s default,
@@ -91,13 +101,16 @@ def load_sim_profile(path: str | Path = DEFAULT_PROFILE) -> SimProfile:
     return load_config(path, SimProfile)
 
 
-def add_camera_argument(parser: argparse.ArgumentParser) -> None:
-    """``--camera MODEL``: the camera model to fly with instead of the profile's."""
+def add_camera_argument(parser: argparse.ArgumentParser, several: bool = False) -> None:
+    """``--camera MODEL`` (``several``: ``--camera MODEL [MODEL ...]``): the camera model
+    to fly with instead of the profile's."""
     parser.add_argument(
         "--camera",
         choices=CAMERA_MODELS,
+        nargs="+" if several else None,
         help="the camera's image model (default: the profile's camera_model): the ideal "
-        "pinhole, or the AI-deck's monochrome or colour frame as flight.fly receives it",
+        "pinhole, or the AI-deck's monochrome or colour frame as flight.fly receives it"
+        + (" (several: each flight draws one)" if several else ""),
     )
 
 

@@ -258,19 +258,40 @@ class ModelledCamera:
         return self._view(Frame(pose.stamp_s, rgb)).rgb, None
 
 
+AIDECK_FRAMES: dict[str, tuple[int, int]] = {
+    "": (324, 244),
+    "-full": (324, 324),
+    "-half": (162, 162),
+}
+"""The frames a camera model's name may end with and their size (width, height): the
+streamer's window of the array (the stock Wi-Fi streamer's), the whole array, or the whole
+array binned 2 x 2 (the Himax formats QVGA, FULL and HALF, docs/aideck-camera.md)."""
+
+
 def aideck_lens(model: CameraModel, mount: CameraConfig) -> CameraStreamConfig:
-    """The nominal AI-deck lens of ``model`` (``aideck-mono`` or ``aideck-color``), on the
-    mount (offset, pitch, clipping) of ``mount``.
+    """The nominal AI-deck lens of ``model`` (``aideck-mono``, ``aideck-color``, either
+    with ``-full`` or ``-half``), on the mount (offset, pitch, clipping) of ``mount``.
+
+    Every frame spans the array's width, so it keeps the lens's ``horizontal_fov_deg``
+    and distortion: a binned frame has half the focal length in pixels.
 
     Raises:
         ValueError: ``model`` is not an AI-deck model.
     """
     sensors: dict[str, SensorKind] = {"aideck-mono": "mono", "aideck-color": "color"}
-    if model not in sensors:
-        raise ValueError(f"camera model {model!r} is not one of {list(sensors)}")
+    lenses = {
+        f"{name}{suffix}": (sensor, size)
+        for name, sensor in sensors.items()
+        for suffix, size in AIDECK_FRAMES.items()
+    }
+    if model not in lenses:
+        raise ValueError(f"camera model {model!r} is not one of {list(lenses)}")
+    sensor, (width_px, height_px) = lenses[model]
     return dataclasses.replace(
         NOMINAL_LENS,
-        sensor=sensors[model],
+        width_px=width_px,
+        height_px=height_px,
+        sensor=sensor,
         offset_m=mount.offset_m,
         pitch_deg=mount.pitch_deg,
         near_m=mount.near_m,

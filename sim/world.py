@@ -12,7 +12,7 @@ import pybullet as p
 
 from flight.camera_config import CameraConfig
 from flight.loop import Outcome
-from flight.sim_profile import SimProfile
+from flight.sim_profile import CameraModel, SimProfile
 from flight.types import FullStateSetpoint, VehicleState
 from sim.aideck_sensor import AiDeckSensor, ModelledCamera, aideck_lens
 from sim.backends import LockstepClock, SimPoseSource, SimVehicle
@@ -114,18 +114,20 @@ class SimWorld:
         self.vehicle = SimVehicle(self.physics, armed=True)
         self.pose_source = SimPoseSource(self.physics)
         self._camera_seed = zlib.crc32(np.append(start, start_yaw_rad).tobytes())
-        self.camera = self._camera(self._profile.camera)
+        self._camera_model = self._profile.camera_model
+        self._mount = self._profile.camera
+        self.camera = self._camera()
 
-    def _camera(self, mount: CameraConfig) -> WorldCamera:
-        """The profile's camera model on ``mount``: the ideal pinhole, or the AI-deck's
+    def _camera(self) -> WorldCamera:
+        """The flight's camera model on its mount: the ideal pinhole, or the AI-deck's
         frames seen through the network's view (their noise drawn from the start)."""
-        profile = self._profile
-        if profile.camera_model == "ideal":
+        profile, mount, model = self._profile, self._mount, self._camera_model
+        if model == "ideal":
             return SimCamera(self.physics.client, mount, self.pose_source.latest, self.clock.now_s)
-        believed = aideck_lens(profile.camera_model, profile.camera)
+        believed = aideck_lens(model, profile.camera)
         fov_error_deg = mount.horizontal_fov_deg - profile.camera.horizontal_fov_deg
         lens = dataclasses.replace(
-            aideck_lens(profile.camera_model, mount),
+            aideck_lens(model, mount),
             horizontal_fov_deg=believed.horizontal_fov_deg + fov_error_deg,
         )
         sensor = AiDeckSensor(self.physics.client, lens, seed=self._camera_seed)
@@ -137,7 +139,14 @@ class SimWorld:
         """Fly this flight with the camera mounted and ground as ``camera`` says (its
         field of view, pitch and offset), while the network's view still takes it for
         the profile's: a camera off its nominal, until the next restart."""
-        self.camera = self._camera(camera)
+        self._mount = camera
+        self.camera = self._camera()
+
+    def use_camera_model(self, model: CameraModel) -> None:
+        """Fly this flight through ``model`` instead of the profile's camera model, until
+        the next restart (call before :meth:`mount` and :meth:`light`)."""
+        self._camera_model = model
+        self.camera = self._camera()
 
     def light(self, lighting: Lighting) -> None:
         """Render this flight's views under ``lighting`` (a restart brings back

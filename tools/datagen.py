@@ -10,7 +10,8 @@ learns how to come back to the expert's path (not flown). Most flights (``--repa
 are flown in a random look of their scene (``sim.appearance``: the training style's
 texture kinds in random colours, or the ``--repaint-kinds`` given), so the network
 learns shapes rather than paint; ``--relight`` lights flights by a random light
-(``sim.lighting``), and ``--camera`` records the AI-deck's frames (``sim.aideck_sensor``).
+(``sim.lighting``), and ``--camera`` records the AI-deck's frames (``sim.aideck_sensor``;
+given several camera models, each flight draws one).
 After each round the network is retrained on all rounds so far (``perception.train``,
 without its recoloured copies, which only the final training adds) and flies in the
 next. ``--on-policy-rounds K`` adds K rounds after the decay flown by the network
@@ -34,6 +35,7 @@ import argparse
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -106,6 +108,8 @@ class Flight:
     repaint_kinds: tuple[str, ...] = TRAIN_KINDS
     relight: float = 0.0
     camera_jitter: float = 0.0
+    cameras: tuple[CameraModel, ...] = ()
+    """The camera models a flight draws one of (fewer than two: the profile's)."""
 
     @property
     def name(self) -> str:
@@ -262,6 +266,10 @@ def record_flight(
         world = worlds.world(scene, "repainted" if repainted else "own", start, yaw)
     except StartBlockedError:
         return FlightRecord(flight, None, {"scene": scene.name})
+    drawn: dict[str, str] = {}
+    if len(flight.cameras) > 1:  # no draw with one: as before
+        drawn["camera_model"] = flight.cameras[rng.integers(len(flight.cameras))]
+        world.use_camera_model(drawn["camera_model"])  # type: ignore[arg-type]
     if repainted:
         bodies = [*world.obstacle_ids, world.physics.floor_id]
         client = world.physics.client
@@ -287,6 +295,7 @@ def record_flight(
         "episode": flight.name,
         "seed": seed,
         "round": flight.round_index,
+        **drawn,
     }
     return FlightRecord(flight, samples, meta)
 
@@ -365,7 +374,7 @@ def generate(
     network_alpha: float = 0.0,
     ray_address: str | None = None,
     final_model: bool = True,
-    camera_model: CameraModel | None = None,
+    camera_model: CameraModel | Sequence[CameraModel] | None = None,
     relight: float = 0.0,
     camera_jitter: float = 0.0,
 ) -> dict[str, Any]:
@@ -383,9 +392,9 @@ def generate(
     local pool of ``workers`` processes, or on Ray at ``ray_address`` (:mod:`sim.batch`);
     the model a round flies is shipped to the workers, and every file is written here.
     ``camera_model`` replaces the profile's (the images are its frames in the network's
-    view). A flight is lit by a random light (``sim.lighting``) with probability
-    ``relight``, and with a camera off its nominal (``sim.camera_mounts``) with
-    probability ``camera_jitter``.
+    view); given several, each flight draws one. A flight is lit by a random light
+    (``sim.lighting``) with probability ``relight``, and with a camera off its nominal
+    (``sim.camera_mounts``) with probability ``camera_jitter``.
 
     Raises:
         ValueError: ``out`` holds data made with other settings.
@@ -404,8 +413,15 @@ def generate(
         "repaint": repaint,
     }
     settings["scenes_sha256"] = {name: scene_sha256(load_scene(name)) for name in scenes}
-    camera = with_camera(load_sim_profile(config), camera_model).camera_model
-    if camera != "ideal":  # only then: folders made before the flag still resume
+    cameras = (
+        (camera_model,)
+        if camera_model is None or isinstance(camera_model, str)
+        else tuple(camera_model)
+    )
+    camera = with_camera(load_sim_profile(config), cameras[0]).camera_model
+    if len(cameras) > 1:
+        settings["camera_model"] = list(cameras)
+    elif camera != "ideal":  # only then: folders made before the flag still resume
         settings["camera_model"] = camera
     if relight:  # likewise
         settings["relight"] = relight
@@ -474,6 +490,7 @@ def generate(
                         repaint_kinds,
                         relight,
                         camera_jitter,
+                        cameras if len(cameras) > 1 else (),
                     )
                     for episodes in drawn
                     for episode in episodes
@@ -618,7 +635,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="train no model after the last round (for data that a later training "
         "takes on together with other folders)",
     )
-    add_camera_argument(parser)
+    add_camera_argument(parser, several=True)
     add_ray_argument(parser)
     return parser.parse_args(argv)
 

@@ -123,7 +123,7 @@ class DatagenStage(Stage):
     repaint_kinds: tuple[str, ...] | None = None
     relight: float | None = None
     camera_jitter: float | None = None
-    camera: CameraModel | None = None
+    camera: CameraModel | tuple[CameraModel, ...] | None = None
     seed: int = 0
     workers: int | None = None
     config: str = SIM_PROFILE

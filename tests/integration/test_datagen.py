@@ -199,6 +199,23 @@ def test_a_given_network_flies_every_round_with_the_expert_at_its_alpha_and_none
         run(fresh, encoder, rounds=1, network=out / "models" / "round_0.pt")
 
 
+def test_several_camera_models_are_drawn_per_flight_and_recorded(
+    generated: tuple[Path, Path, dict[str, object]], tmp_path: Path
+) -> None:
+    _, encoder, _ = generated
+    cameras = ["ideal", "aideck-mono-half"]
+    manifest = run(tmp_path / "data", encoder, rounds=1, samples_per_scene=40, camera_model=cameras)
+    assert manifest["settings"]["camera_model"] == cameras  # type: ignore[index]
+    drawn = set()
+    for path in flight_files(tmp_path / "data"):
+        flight = read_flight(path)
+        images = flight["image"]
+        grey = bool((images[..., 0] == images[..., 2]).all())
+        assert grey == (flight["camera_model"] == "aideck-mono-half")
+        drawn.add(flight["camera_model"])
+    assert drawn == set(cameras)  # both drawn among the flights
+
+
 @pytest.mark.parametrize(
     ("flags", "named"),
     [

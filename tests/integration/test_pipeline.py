@@ -21,7 +21,7 @@ import yaml
 
 from sim.scene_files import SCENE_SETS
 from tools import pipeline
-from tools.pipeline_recipe import DatagenStage, load_recipe
+from tools.pipeline_recipe import DatagenStage, load_recipe, resolve
 
 ROOT = Path(__file__).resolve().parents[2]
 RECIPE = "tests/data/pipeline_tiny.yaml"  # relative to ROOT, where its paths are
@@ -168,6 +168,26 @@ def test_the_recipe_loads_into_frozen_dataclasses() -> None:
         data.samples = 1
     assert recipe.with_seed_offset(2).stages[2] == dataclasses.replace(data, seed=5)
     assert recipe.with_seed_offset(2).sha256() != recipe.sha256()
+
+
+@pytest.mark.parametrize(
+    ("camera", "flags"),
+    [
+        ("aideck-mono", ["aideck-mono"]),
+        (["ideal", "aideck-color-half"], ["ideal", "aideck-color-half"]),
+    ],
+)
+def test_a_data_stage_takes_one_camera_model_or_several(
+    tmp_path: Path, camera: object, flags: list[str]
+) -> None:
+    (step,) = [
+        step
+        for step in resolve(load_recipe(_edited(tmp_path, 2, camera=camera)), tmp_path / "run")
+        if step.name == "data"
+    ]
+    at = step.argv.index("--camera")
+    assert list(step.argv[at + 1 : at + 1 + len(flags)]) == flags
+    assert step.argv[at + 1 + len(flags)].startswith("--")
 
 
 def _edited(tmp_path: Path, index: int, **changes: object) -> Path:

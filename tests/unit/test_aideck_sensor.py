@@ -103,6 +103,27 @@ def test_the_network_view_of_a_still_frame_undoes_the_lens(client: int) -> None:
     assert 18 <= rows[0] <= 24 and 104 <= rows[-1] <= 110
 
 
+@pytest.mark.parametrize("model", ["aideck-mono-full", "aideck-color-half"])
+def test_the_whole_array_covers_the_network_view_to_its_edges(client: int, model: str) -> None:
+    lens = aideck_lens(model, NETWORK)
+    assert lens.horizontal_fov_deg == NOMINAL_LENS.horizontal_fov_deg
+    white = np.full((lens.height_px, lens.width_px, 3), 255, np.uint8)
+    seen = NetworkView(lens, NETWORK)(Frame(0.0, white)).rgb[:, :, 0] > 250
+    rows = np.flatnonzero(seen[:, 64])
+    # 43.5 degrees at the middle of the array's edge: all but 4 of the view's 128 rows (the
+    # QVGA window's band is 18 to 24 rows).
+    assert rows[0] <= 4 and rows[-1] >= 123
+    view = network_view(client, np.zeros(3), lens)
+    ideal = PinholeRenderer(client, NETWORK).render(pose())[0].mean(axis=2)
+    assert np.corrcoef(ideal[seen], view[:, :, 0][seen].astype(float))[0, 1] > 0.95
+    assert edge_column(view[64, :, 0]) == pytest.approx(64 - 64 * np.tan(np.radians(35)), abs=1.0)
+
+
+def test_an_unknown_deck_frame_is_refused_naming_the_models() -> None:
+    with pytest.raises(ValueError, match="aideck-mono-half"):
+        aideck_lens("aideck-mono-quarter", NETWORK)  # type: ignore[arg-type]
+
+
 def test_a_turn_skews_the_rows_and_blurs_the_edge(client: int) -> None:
     straight = dataclasses.replace(LENS, distortion=(0.0,) * 5)  # a vertical edge stays one
     edge_ahead = pose(35.0)  # the edge straight ahead
@@ -168,7 +189,13 @@ def test_a_world_with_the_deck_camera_sees_its_frames_drawn_from_the_start() -> 
     assert not np.array_equal(frames[0], frames[2])
     with SimWorld(load_sim_profile(), scene, [0.0, 0.0, 1.0]) as world:
         ideal = world.camera.latest().rgb
-    assert not (ideal[:, :, 0] == ideal[:, :, 2]).all()
+        assert not (ideal[:, :, 0] == ideal[:, :, 2]).all()
+        world.use_camera_model("aideck-mono-half")  # this flight only
+        deck = world.camera.latest().rgb
+        assert (deck[:, :, 0] == deck[:, :, 2]).all()
+        assert frames[0][:4].max() == 0 and deck[:4].mean() > 20.0  # the QVGA band, no band
+        world.restart([0.0, 0.0, 1.0])
+        assert np.array_equal(world.camera.latest().rgb, ideal)
 
 
 def test_the_modelled_lens_is_the_one_flight_fly_is_configured_for() -> None:
