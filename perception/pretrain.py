@@ -10,8 +10,11 @@ features depend on shape more than on paint). The head is then dropped and the e
 saved, to be frozen.
 
 Resumable: views are rendered in chunks, each written once as
-``OUT/views/SCENE-seedS-CHUNK-Nviews[-repainted].npz`` (the seed and view count in the
-name, so another run's views are never taken for this one's). The training state after
+``OUT/views/SCENE-seedS-CHUNK-Nviews[-repainted][-CAMERA].npz`` (the seed, view count and
+camera model in the name, so another run's views are never taken for this one's). With
+``--camera`` the views are the AI-deck's frames in the network's view
+(``sim.aideck_sensor``), the normals still from the render's depth at the same pose;
+given several camera models, each chunk draws one. The training state after
 every epoch (weights, optimiser, schedule, random number generators, losses) is kept in
 ``OUT/pretrain-last.pt``; a run with the same views and settings goes on from its next
 epoch and ends with the encoder an uninterrupted run gives, and a run with others is
@@ -22,18 +25,21 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import cv2
 import numpy as np
 import torch
 from torch import nn
 from tqdm import tqdm
 
 from flight.atomic_write import atomic_write
+from flight.camera_config import CameraConfig
 from flight.cli import ArgumentParser, at_least, fraction
 from flight.frames import matrix_to_quat
-from flight.types import Pose
+from flight.sim_profile import CameraModel, add_camera_argument
+from flight.types import Frame, Pose
 from perception.encoder_interface import Encoder
 from perception.encoders import CompactEncoder, to_input
 from perception.files import DEFAULT_ENCODER
@@ -81,15 +87,22 @@ def downsample_normals(
 
 
 def render_views(
-    scene_name: str, count: int, seed: int, repainted: bool = False
+    scene_name: str,
+    count: int,
+    seed: int,
+    repainted: bool = False,
+    camera_model: CameraModel = "ideal",
 ) -> dict[str, np.ndarray]:
     """``count`` views of a scene from random free poses: images and their normals.
 
     With ``repainted`` every view shows the scene in a new random look
-    (:class:`sim.appearance.SceneRepainter`); otherwise in its own.
+    (:class:`sim.appearance.SceneRepainter`); otherwise in its own. The images are made
+    by ``camera_model``; the normals come from the ideal render's depth, valid only where
+    the camera's frame covers the view.
     """
     from flight.sim_profile import load_sim_profile
     from sim.appearance import SceneRepainter
+    from sim.camera import PinholeRenderer
     from sim.expert_maps import profile_maps
     from sim.scene_files import load_scene
     from sim.world import SimWorld
@@ -107,15 +120,35 @@ def render_views(
     with SimWorld(profile, scene, poses[0].position_m.tolist()) as world:
         bodies = [*world.obstacle_ids, world.physics.floor_id]
         repainter = SceneRepainter(world.physics.client, bodies, rng) if repainted else None
+        depth_camera = PinholeRenderer(world.physics.client, camera)
+        covered = np.ones(valid.shape[1:], bool)
+        if camera_model != "ideal":
+            world.use_camera_model(camera_model)
+            covered = _covered(camera_model, camera)
         for index, pose in enumerate(poses):
             if repainter is not None:
                 repainter.repaint()
-            rgb, depth_m = world.camera.render(pose, depth=True)
+            rgb, depth_m = depth_camera.render(pose, depth=True)
             assert depth_m is not None
+            if camera_model != "ideal":
+                rgb = world.camera.render(pose)[0]
             full, ok = normals_from_depth(depth_m, camera.horizontal_fov_deg, 0.99 * camera.far_m)
             small, small_ok = downsample_normals(full, ok, NORMALS_SIZE_PX)
-            images[index], normals[index], valid[index] = rgb, small, small_ok
+            images[index], normals[index], valid[index] = rgb, small, small_ok & covered
     return {"image": images, "normals": normals, "valid": valid}
+
+
+def _covered(camera_model: CameraModel, network: CameraConfig) -> np.ndarray:
+    """The normals' pixels (``NORMALS_SIZE_PX`` square) whose whole area the AI-deck frame
+    of ``camera_model`` covers in the network's view."""
+    from flight.camera import NetworkView
+    from sim.aideck_sensor import aideck_lens
+
+    lens = aideck_lens(camera_model, network)
+    white = np.full((lens.height_px, lens.width_px, 3), 255, np.uint8)
+    seen = NetworkView(lens, network)(Frame(0.0, white)).rgb[:, :, 0].astype(np.float32) / 255.0
+    size = (NORMALS_SIZE_PX, NORMALS_SIZE_PX)
+    return np.asarray(cv2.resize(seen, size, interpolation=cv2.INTER_AREA) > 0.999)
 
 
 def _free_poses(
@@ -196,10 +229,12 @@ def render_chunks(
     workers: int,
     repaint: float,
     ray_address: str | None = None,
+    cameras: Sequence[CameraModel] = ("ideal",),
 ) -> list[Path]:
     """Render (or find) ``views`` views per scene in chunks; the chunk files.
 
-    A chunk is repainted (every view in a random look) with probability ``repaint``.
+    A chunk is repainted (every view in a random look) with probability ``repaint``, and
+    made by one of ``cameras`` (drawn when there are several).
     Chunks are rendered on a local pool of ``workers`` processes, or on Ray at
     ``ray_address`` (:mod:`sim.batch`), and come back here to be written.
     """
@@ -212,10 +247,11 @@ def render_chunks(
         for chunk in range(-(-views // CHUNK_VIEWS)):
             count = min(CHUNK_VIEWS, views - chunk * CHUNK_VIEWS)
             repainted = bool(rng.random() < repaint)
-            look = "-repainted" if repainted else ""
+            camera = cameras[int(rng.integers(len(cameras)))] if len(cameras) > 1 else cameras[0]
+            look = ("-repainted" if repainted else "") + ("" if camera == "ideal" else f"-{camera}")
             path = out / "views" / f"{name}-seed{seed}-{chunk:03d}-{count}views{look}.npz"
             chunk_seed = seed * 100_003 + scene_index * 1009 + chunk
-            tasks.append((path, scene, count, chunk_seed, repainted))
+            tasks.append((path, scene, count, chunk_seed, repainted, camera))
     todo = [task for task in tasks if not task[0].exists()]
     bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="views", unit="chunk")
     with Batch(workers, ray_address=ray_address) as pool:
@@ -233,11 +269,11 @@ def render_chunks(
 
 
 def _render_chunk(
-    task: tuple[Path, str, int, int, bool],
+    task: tuple[Path, str, int, int, bool, CameraModel],
 ) -> tuple[Path, dict[str, np.ndarray]]:
     """A chunk's file and its views (:func:`render_views`)."""
-    path, scene, count, seed, repainted = task
-    return path, render_views(scene, count, seed, repainted)
+    path, scene, count, seed, repainted, camera = task
+    return path, render_views(scene, count, seed, repainted, camera)
 
 
 def load_views(files: list[Path]) -> tuple[np.ndarray, torch.Tensor, torch.Tensor]:
@@ -391,8 +427,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--encoder-out", type=Path, default=DEFAULT_ENCODER, help="where the encoder is written"
     )
+    add_camera_argument(parser, several=True)
     add_ray_argument(parser)
     args = parser.parse_args(argv)
+    cameras: tuple[CameraModel, ...] = tuple(args.camera or ("ideal",))
     try:
         if args.ray is not None:
             require_ray()
@@ -402,7 +440,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     started_s = time.monotonic()
     files = render_chunks(
-        args.out, scenes, args.views, args.seed, args.workers, args.repaint, args.ray
+        args.out, scenes, args.views, args.seed, args.workers, args.repaint, args.ray, cameras
     )
     rendered_s = time.monotonic() - started_s
     try:
@@ -414,6 +452,7 @@ def main(argv: list[str] | None = None) -> int:
         "scenes": scenes,
         "views_per_scene": args.views,
         "repaint": args.repaint,
+        **({} if cameras == ("ideal",) else {"camera_models": list(cameras)}),
         "epochs": args.epochs,
         "seed": args.seed,
         "render_s": round(rendered_s, 1),  # this run's rendering

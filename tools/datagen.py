@@ -268,8 +268,9 @@ def record_flight(
         return FlightRecord(flight, None, {"scene": scene.name})
     drawn: dict[str, str] = {}
     if len(flight.cameras) > 1:  # no draw with one: as before
-        drawn["camera_model"] = flight.cameras[rng.integers(len(flight.cameras))]
-        world.use_camera_model(drawn["camera_model"])  # type: ignore[arg-type]
+        camera = flight.cameras[int(rng.integers(len(flight.cameras)))]
+        world.use_camera_model(camera)
+        drawn["camera_model"] = camera
     if repainted:
         bodies = [*world.obstacle_ids, world.physics.floor_id]
         client = world.physics.client

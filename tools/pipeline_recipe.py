@@ -88,6 +88,7 @@ class PretrainStage(Stage):
     views: int | None = None
     epochs: int | None = None
     repaint: float | None = None
+    camera: CameraModel | tuple[CameraModel, ...] | None = None
     seed: int = 0
     workers: int | None = None
     module: ClassVar[str] = "perception.pretrain"

@@ -713,6 +713,20 @@ def test_normals_of_the_rendered_floor_match_the_camera_pitch() -> None:
     assert np.median(errors_deg) < 1.0
 
 
+def test_views_through_the_deck_keep_the_render_normals_where_its_frame_sees() -> None:
+    ideal = pretrain.render_views("room", 3, 5)
+    deck = pretrain.render_views("room", 3, 5, camera_model="aideck-mono")
+    np.testing.assert_array_equal(deck["normals"], ideal["normals"])  # the same poses
+    assert (deck["image"][..., 0] == deck["image"][..., 2]).all()  # monochrome
+    assert not (ideal["image"][..., 0] == ideal["image"][..., 2]).all()
+    # The QVGA window's band (18 to 24 of the view's 128 rows) has no image: no target.
+    assert not deck["valid"][:, :4].any() and not deck["valid"][:, -4:].any()
+    assert np.array_equal(deck["valid"][:, 6:26, 1:31], ideal["valid"][:, 6:26, 1:31])
+    # The whole array, binned, covers all but the outermost ring of the normals' pixels.
+    half = pretrain.render_views("room", 3, 5, camera_model="aideck-color-half")
+    assert np.array_equal(half["valid"][:, 1:-1, 1:-1], ideal["valid"][:, 1:-1, 1:-1])
+
+
 def test_the_mirror_averaged_policy_is_exactly_mirror_symmetric() -> None:
     torch.manual_seed(2)
     decoder = WaypointDecoder(CompactEncoder().feature_size, DecoderConfig(hidden_size=32))
