@@ -5,8 +5,9 @@ model's 213,511) as flights of 25 in ``perception.dataset``'s layout to a tempor
 folder: random but valid labels and 128 x 128 images of random 8-pixel blocks with a
 noisy band, which compress to about the 13 kB of a rendered image. In the same process
 it then times ``perception/train.py`` as it was before the speed-up (``BASELINE_COMMIT``,
-read with git) against the current one, alternating the two to even out the load of a
-shared machine:
+checked out beside the tree with ``git worktree`` and run there by
+``tools/bench_train_baseline.py``, one measurement a process) against the current one,
+alternating the two to even out the load of a shared machine:
 
 - ``encode_old_s``, ``encode_new_s``: encoding every sample's four views (as recorded,
   mirrored, two recoloured looks) with nothing cached, in chunks of flights, old then new;
@@ -36,19 +37,22 @@ so an epoch's training and validation rows are in its proportion.
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import os
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
-import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
+
+from tools.worktree import ROOT, checked_out
 
 SHIPPED_SAMPLES = 213_511  # perception/models/learned.json
 SHIPPED_VALIDATION_SAMPLES = 86_312
@@ -74,60 +78,59 @@ def run(samples: str = str(SHIPPED_SAMPLES)) -> dict[str, float]:
     count = int(samples)
     load_start = os.getloadavg()[0]
     default_threads = torch.get_num_threads()
-    old = _baseline_module()
     encoder = load_encoder("compact", DEFAULT_ENCODER)
     views = train.training_views(True, train.COLOUR_COPIES)
     with tempfile.TemporaryDirectory(prefix="bench-train-") as folder:
-        data = Path(folder)
+        data = Path(folder) / "data"
         started_s = time.perf_counter()
         _write_data(data, count, np.random.default_rng(0))
         write_s = time.perf_counter() - started_s
         files = flight_files(data)
         loaded = load_samples(files)
         counts = np.bincount(loaded.flight, minlength=len(files))
+        with checked_out({"baseline": BASELINE_COMMIT}, Path(folder)) as trees:
+            old = _Baseline(trees["baseline"], data, views)
 
-        def encode_old(chunk: list[Path]) -> None:
-            for mirrored, look in views:
-                old.cached_features(encoder, "old", data, chunk, mirrored, look)
+            def encode_new(chunk: list[Path], chunk_counts: np.ndarray, out: np.ndarray) -> None:
+                train.cached_features(
+                    encoder, "new", data, chunk, chunk_counts.tolist(), views, out
+                )
 
-        def encode_new(chunk: list[Path], chunk_counts: np.ndarray, out: np.ndarray) -> None:
-            train.cached_features(encoder, "new", data, chunk, chunk_counts.tolist(), views, out)
-
-        encode_s = {"old": 0.0, "new": 0.0}
-        bounds = np.linspace(0, len(files), ENCODE_CHUNKS + 1).astype(int)
-        for first, last in itertools.pairwise(bounds):  # nothing cached: each encodes
-            chunk, chunk_counts = files[first:last], counts[first:last]
-            shape = (len(views), int(chunk_counts.sum()), encoder.feature_size)
-            scratch = np.empty(shape, dtype=np.float16)
+            encode_s = {"old": 0.0, "new": 0.0}
+            bounds = np.linspace(0, len(files), ENCODE_CHUNKS + 1).astype(int)
+            for first, last in itertools.pairwise(bounds):  # nothing cached: each encodes
+                chunk, chunk_counts = files[first:last], counts[first:last]
+                shape = (len(views), int(chunk_counts.sum()), encoder.feature_size)
+                scratch = np.empty(shape, dtype=np.float16)
+                encode_s["old"] += old.encode_s(chunk, default_threads)
+                with train.torch_threads(default_threads):
+                    encode_s["new"] += _seconds(encode_new, chunk, chunk_counts, scratch)
+            features = np.empty((len(views) * len(loaded), encoder.feature_size), dtype=np.float16)
+            load_old_s = old.encode_s(files, default_threads)  # everything cached: each reads
             with train.torch_threads(default_threads):
-                encode_s["old"] += _seconds(encode_old, chunk)
-            with train.torch_threads(default_threads):
-                encode_s["new"] += _seconds(encode_new, chunk, chunk_counts, scratch)
-        features = np.empty((len(views) * len(loaded), encoder.feature_size), dtype=np.float16)
-        with train.torch_threads(default_threads):  # everything cached: each reads
-            load_old_s = _seconds(encode_old, files)
-        with train.torch_threads(default_threads):
-            by_view = features.reshape(len(views), len(loaded), -1)
-            load_new_s = _seconds(encode_new, files, counts, by_view)
-    state = np.tile(
-        state_vector(loaded.goal_heading_m, loaded.velocity_heading_mps, loaded.yaw_rate_radps),
-        (len(views), 1),
-    )
-    targets = np.tile(loaded.expert_waypoint, (len(views), 1))
-    share = SHIPPED_VALIDATION_SAMPLES / SHIPPED_SAMPLES
-    validation = np.tile(train.validation_mask(loaded, share, 0), len(views))
-    arrays = (features, state, targets, validation, 1, 0)
-    runs = {
-        "old": (old.train_decoder, default_threads),
-        "old_1_thread": (old.train_decoder, 1),
-        "new": (train.train_decoder, default_threads),
-        "new_1_thread": (train.train_decoder, 1),
-    }
-    timings: dict[str, list[tuple[float, float]]] = {name: [] for name in runs}
-    for _ in range(EPOCH_REPEATS):
-        for name, (train_decoder, threads) in runs.items():
-            with train.torch_threads(threads):
-                timings[name].append(_one_epoch(train_decoder, arrays))
+                by_view = features.reshape(len(views), len(loaded), -1)
+                load_new_s = _seconds(encode_new, files, counts, by_view)
+            state = np.tile(
+                state_vector(
+                    loaded.goal_heading_m, loaded.velocity_heading_mps, loaded.yaw_rate_radps
+                ),
+                (len(views), 1),
+            )
+            targets = np.tile(loaded.expert_waypoint, (len(views), 1))
+            share = SHIPPED_VALIDATION_SAMPLES / SHIPPED_SAMPLES
+            validation = np.tile(train.validation_mask(loaded, share, 0), len(views))
+            old.save_arrays(features, state, targets, validation)
+            arrays = (features, state, targets, validation, 1, 0)
+            runs: dict[str, Callable[[], tuple[float, float]]] = {
+                "old": lambda: old.epoch_s(default_threads),
+                "old_1_thread": lambda: old.epoch_s(1),
+                "new": lambda: _one_epoch(arrays, default_threads),
+                "new_1_thread": lambda: _one_epoch(arrays, 1),
+            }
+            timings: dict[str, list[tuple[float, float]]] = {name: [] for name in runs}
+            for _ in range(EPOCH_REPEATS):
+                for name, one_epoch in runs.items():
+                    timings[name].append(one_epoch())
     setup = {name: statistics.median(s for s, _ in rows) for name, rows in timings.items()}
     epoch = {name: statistics.median(e for _, e in rows) for name, rows in timings.items()}
     scale = SHIPPED_SAMPLES / count
@@ -176,32 +179,56 @@ def _seconds(call: Callable[..., object], *args: Any) -> float:
     return time.perf_counter() - started_s
 
 
-def _one_epoch(train_decoder: Any, arrays: tuple[Any, ...]) -> tuple[float, float]:
-    """Set-up and epoch seconds of one single-epoch ``train_decoder(*arrays)``."""
-    started_s = time.perf_counter()
-    _, history = train_decoder(*arrays)
-    epoch_s = time.perf_counter() - started_s
+def _one_epoch(arrays: tuple[Any, ...], threads: int) -> tuple[float, float]:
+    """Set-up and epoch seconds of one single-epoch ``train_decoder(*arrays)`` on
+    ``threads`` of torch's."""
+    from perception import train
+
+    with train.torch_threads(threads):
+        started_s = time.perf_counter()
+        _, history = train.train_decoder(*arrays)
+        epoch_s = time.perf_counter() - started_s
     return epoch_s - history[0]["epoch_s"], history[0]["epoch_s"]
 
 
-def _baseline_module() -> types.ModuleType:
-    """``perception/train.py`` at ``BASELINE_COMMIT``, as a module of its own.
+class _Baseline:
+    """The old ``perception/train.py`` in its own checkout, one measurement a process
+    (``tools/bench_train_baseline.py``)."""
 
-    Raises:
-        RuntimeError: git cannot show that file (not a clone with that history).
-    """
-    root = Path(__file__).resolve().parents[1]
-    shown = subprocess.run(
-        ["git", "show", f"{BASELINE_COMMIT}:perception/train.py"],
-        cwd=root,
-        capture_output=True,
-        text=True,
-    )
-    if shown.returncode != 0:
-        raise RuntimeError(f"the baseline needs git history: {shown.stderr.strip()}")
-    module = types.ModuleType("perception_train_baseline")
-    exec(compile(shown.stdout, f"{BASELINE_COMMIT}:perception/train.py", "exec"), module.__dict__)
-    return module
+    def __init__(self, tree: Path, data: Path, views: list[tuple[bool, int]]) -> None:
+        self._tree, self._data, self._views = tree, data, views
+        self._arrays = data.parent / "arrays.npz"
+
+    def encode_s(self, files: list[Path], threads: int) -> float:
+        """Seconds for every view of ``files`` (encoded, or read from the cache)."""
+        views = json.dumps([[mirrored, look] for mirrored, look in self._views])
+        paths = [str(path) for path in files]
+        return float(self._run("encode", str(self._data), str(threads), views, *paths)["seconds"])
+
+    def save_arrays(
+        self, features: np.ndarray, state: np.ndarray, targets: np.ndarray, validation: np.ndarray
+    ) -> None:
+        """The inputs of ``train_decoder`` its epochs train on."""
+        np.savez(
+            self._arrays, features=features, state=state, targets=targets, validation=validation
+        )
+
+    def epoch_s(self, threads: int) -> tuple[float, float]:
+        """Set-up and epoch seconds of one epoch on the saved arrays."""
+        figures = self._run("epoch", str(self._arrays), str(threads))
+        return float(figures["setup_s"]), float(figures["epoch_s"])
+
+    def _run(self, *args: str) -> dict[str, float]:
+        source = (ROOT / "tools" / "bench_train_baseline.py").read_text()
+        done = subprocess.run(
+            [sys.executable, "-c", source, *args],
+            cwd=self._tree,
+            capture_output=True,
+            text=True,
+        )
+        if done.returncode != 0:
+            raise RuntimeError(f"the baseline's {args[0]} failed: {done.stderr.strip()[-2000:]}")
+        return dict(json.loads(done.stdout.strip().splitlines()[-1]))
 
 
 def _write_data(root: Path, samples: int, rng: np.random.Generator) -> None:
