@@ -1,6 +1,7 @@
 """``python -m tools.ship RUN``: make a finished run of the default recipe the shipped model.
 
-RUN is the ``--out`` folder of ``python -m tools.pipeline`` with ``configs/pipeline.yaml``.
+RUN is the ``--out`` folder of ``python -m tools.pipeline`` with ``configs/pipeline.yaml``'s
+stages (its manifest's ``recipe_sha256``, whatever the recipe file was called).
 Every file taken must be as the run's manifest recorded it (SHA-256); then it is copied:
 
 ============================================  ==========================================
@@ -30,6 +31,7 @@ from pathlib import Path
 
 from flight.cli import ArgumentParser, write_json
 from perception.files import file_sha256
+from tools.pipeline_recipe import load_recipe
 
 ROOT = Path(__file__).resolve().parent.parent
 RECIPE = "configs/pipeline.yaml"
@@ -70,8 +72,12 @@ def check_run(run: Path) -> None:
     if not manifest_path.is_file() or not (run / "pipeline.json").is_file():
         raise ShipError(f"{run} is not a finished pipeline run (no pipeline.json)")
     manifest = json.loads(manifest_path.read_text())
-    if manifest.get("recipe") != RECIPE or manifest.get("seed_offset"):
-        raise ShipError(f"{run} was not made by {RECIPE} with its own seeds")
+    digest = load_recipe(ROOT / RECIPE).sha256()
+    if manifest.get("recipe_sha256") != digest or manifest.get("seed_offset"):
+        raise ShipError(
+            f"{run} was not made by the stages of {RECIPE} with their own seeds "
+            f"(its recipe: {manifest.get('recipe')}, seed offset {manifest.get('seed_offset')})"
+        )
     for name in shipped_files(run):
         stage, _, file = name.partition("/")
         recorded = manifest["stages"].get(stage, {}).get("outputs", {})

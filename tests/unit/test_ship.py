@@ -10,6 +10,7 @@ import pytest
 
 from perception.files import file_sha256
 from tools import ship
+from tools.pipeline_recipe import load_recipe
 
 
 def fake_run(folder: Path) -> Path:
@@ -23,7 +24,8 @@ def fake_run(folder: Path) -> Path:
         path.write_text(json.dumps(body))
         stage = name.split("/")[0]
         stages.setdefault(stage, {"outputs": {}})["outputs"][f"runs/r/{name}"] = file_sha256(path)
-    manifest = {"recipe": ship.RECIPE, "seed_offset": 0, "stages": stages}
+    digest = load_recipe(ship.ROOT / ship.RECIPE).sha256()
+    manifest = {"recipe": "x.yaml", "recipe_sha256": digest, "seed_offset": 0, "stages": stages}
     (run / "pipeline-manifest.json").write_text(json.dumps(manifest))
     commands = ["/some/venv/bin/python -m tools.evaluate --policy expert --seed 0"]
     (run / "pipeline.json").write_text(json.dumps({"total_s": 1.0, "commands": commands}))
@@ -55,7 +57,8 @@ def test_a_run_not_as_its_manifest_says_is_refused_before_any_copy(
         (run / "eval_learned_novel/report.episodes.jsonl").unlink()
     else:
         manifest = json.loads((run / "pipeline-manifest.json").read_text())
-        (run / "pipeline-manifest.json").write_text(json.dumps({**manifest, "recipe": "x.yaml"}))
+        other = {**manifest, "recipe_sha256": "0" * 64}
+        (run / "pipeline-manifest.json").write_text(json.dumps(other))
     root = tmp_path / "repo"
     with pytest.raises(ship.ShipError):
         ship.ship(run, root)
@@ -63,7 +66,7 @@ def test_a_run_not_as_its_manifest_says_is_refused_before_any_copy(
     assert ship.main([str(run)]) == 2
     error = capsys.readouterr().err
     assert (
-        ("x.yaml" not in error and "configs/pipeline.yaml" in error)
+        ("configs/pipeline.yaml" in error and "its recipe: x.yaml" in error)
         if fault == "other recipe"
         else str(run) in error
     )
