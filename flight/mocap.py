@@ -27,6 +27,10 @@ from flight.types import Pose
 
 RATE_WINDOW_S = 1.0
 CONNECT_TIMEOUT_S = 4.0
+STOP_TIMEOUT_S = 1.0
+"""How long :meth:`MocapPoseSource.stop` waits for the reader to leave the client's wait
+for a frame. A reader still inside it when the interpreter exits aborts the process as it
+takes the GIL back (pybind11's release ends in ``std::terminate``)."""
 NAT_CONNECT = 0
 NAT_PING = b"Ping\0"
 """NatNet's connect request and the payload its SDK clients send with it."""
@@ -88,8 +92,11 @@ class MocapPoseSource:
         self._listeners = [known for known in self._listeners if known != listener]
 
     def stop(self) -> None:
-        """Stop reading (the thread ends at the next frame)."""
+        """Stop reading: the thread ends at the next frame, waited for up to
+        ``STOP_TIMEOUT_S``."""
         self._stop.set()
+        if self._thread is not None:
+            self._thread.join(STOP_TIMEOUT_S)
 
     def latest(self) -> Pose | None:
         """The newest pose, or None before the first."""
