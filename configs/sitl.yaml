@@ -11,13 +11,16 @@ mocap:
   rigid_body: cf1
 camera:
   source: tcp://127.0.0.1:5000     # the AI-deck's CPX over TCP (its Wi-Fi port)
-  # The stand-in renders at the network's own size, so a rehearsal flies the network on the
-  # images it was trained on. 324 x 324 rehearses the AI-deck's full frame: the network's
-  # view then area-downsamples it, and the shipped model flies worse on the softer image.
-  width_px: 128
-  height_px: 128
-  horizontal_fov_deg: 90.0
-  sensor: color                    # the stand-in's raw frames are a Bayer mosaic
+  # The stand-in streams the AI-deck's own frames (sim.sitl --camera-model aideck): the
+  # monochrome sensor's whole array binned 2 x 2 (the Himax HALF format, 162 x 162, what
+  # NanoCockpit streams by default) through the nominal lens, as greyscale JPEG. flight.fly
+  # undistorts and reprojects it to the network's view as it does a real deck's frame
+  # (docs/aideck-camera.md, "Which frame to stream").
+  width_px: 162
+  height_px: 162
+  horizontal_fov_deg: 82.4         # the nominal lens: 2 atan(162 / fx) on the whole array
+  distortion: [-0.0856, 0.0, 0.0, 0.0, 0.0]
+  sensor: mono
 geofence:                          # the lab scene (sim.sitl's default), 0.1 m inside its walls
   min_m: [-1.35, -1.85, 0.0]         # and ceiling, as in-process flights in it are fenced
   max_m: [4.35, 2.85, 2.5]

@@ -98,10 +98,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--camera-model",
-        choices=("render", "aideck"),
-        default="render",
-        help="the images: the render with noise (colour JPEG or Bayer raw), or the AI-deck's "
-        "own frames from its image model with the profile's lens and sensor (sim.aideck_sensor)",
+        choices=("aideck", "render"),
+        default="aideck",
+        help="the images: the AI-deck's own frames from its image model with the profile's "
+        "lens and sensor (sim.aideck_sensor), or the pinhole render with noise (colour JPEG or "
+        "Bayer raw)",
     )
     parser.add_argument(
         "--jpeg-quality",
