@@ -1,9 +1,14 @@
 # The recipe of the shipped model (perception/models/learned.pt) and its Table 1, for
 # `python -m tools.pipeline --out runs/NAME` (format: tools/pipeline_recipe.py and the
-# README's "The learning pipeline in one command"). It gives the commands of
-# perception/models/pipeline.json, each stage's outputs under runs/NAME/STAGE/: the
-# encoder pretrained here is the one the data runs and trainings use, and the
-# evaluations fly the model trained here. Stage names follow pipeline.json's stages_s.
+# README's "The learning pipeline in one command"). Every encoder view and data flight is
+# made through one camera model drawn among the ideal render and the AI-deck's whole array
+# binned to 162 x 162 (HALF) through its monochrome or its colour sensor
+# (docs/aideck-camera.md), so that the network flies the frame a deck streams. The model is
+# judged on train and novel through the ideal camera and both deck sensors, on wild (ideal
+# and monochrome) and on the lab. It gives the commands of perception/models/pipeline.json
+# (its run was runs/p6), each stage's outputs under runs/NAME/STAGE/: the encoder
+# pretrained here is the one the data runs and trainings use, and the evaluations fly the
+# model trained here.
 version: 1
 stages:
   - name: pretrain
@@ -11,6 +16,7 @@ stages:
     scenes: [train]
     views: 4000
     epochs: 8
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     seed: 0
   - name: datagen_train
     kind: datagen
@@ -18,6 +24,7 @@ stages:
     samples: 16000
     encoder: pretrain
     workers: 2
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     seed: 0
   - name: scenes_extra
     kind: scenes
@@ -31,6 +38,7 @@ stages:
     samples: 4000
     encoder: pretrain
     workers: 2
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     seed: 1
   - name: datagen_extra2
     kind: datagen
@@ -38,6 +46,7 @@ stages:
     samples: 4000
     encoder: pretrain
     workers: 2
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     seed: 2
   - name: train_union_extra2
     kind: train
@@ -52,6 +61,7 @@ stages:
     network: train_union_extra2
     encoder: pretrain
     workers: 2
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     seed: 4
   - name: datagen_iteration_extra
     kind: datagen
@@ -61,15 +71,11 @@ stages:
     network: train_union_extra2
     encoder: pretrain
     workers: 2
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     seed: 5
   - name: train
     kind: train
-    data:
-      - datagen_train
-      - datagen_extra
-      - datagen_extra2
-      - datagen_iteration
-      - datagen_iteration_extra
+    data: [datagen_train, datagen_extra, datagen_extra2, datagen_iteration, datagen_iteration_extra]
     encoder: pretrain
     seed: 0
   - name: eval_learned_train
@@ -86,6 +92,44 @@ stages:
     scenes: [novel]
     episodes: 200
     seed: 0
+  - name: eval_learned_novel_mono_half
+    kind: evaluate
+    policy: learned
+    model: train
+    scenes: [novel]
+    episodes: 200
+    camera: aideck-mono-half
+    seed: 0
+  - name: eval_learned_novel_color_half
+    kind: evaluate
+    policy: learned
+    model: train
+    scenes: [novel]
+    episodes: 200
+    camera: aideck-color-half
+    seed: 0
+  - name: eval_learned_wild
+    kind: evaluate
+    policy: learned
+    model: train
+    scenes: [wild]
+    episodes: 200
+    seed: 0
+  - name: eval_learned_wild_mono_half
+    kind: evaluate
+    policy: learned
+    model: train
+    scenes: [wild]
+    episodes: 200
+    camera: aideck-mono-half
+    seed: 0
+  - name: eval_learned_lab
+    kind: evaluate
+    policy: learned
+    model: train
+    scenes: [lab]
+    episodes: 50
+    seed: 0
   - name: eval_expert_train
     kind: evaluate
     policy: expert
@@ -100,5 +144,4 @@ stages:
     seed: 0
   - name: table1
     kind: table
-    # in the order of pipeline.json's command (its shell glob's, then the last report)
     reports: [eval_expert_train, eval_learned_novel, eval_learned_train, eval_expert_novel]

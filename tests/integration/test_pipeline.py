@@ -5,7 +5,6 @@ any work, and the shipped recipe's commands against ``perception/models/pipeline
 from __future__ import annotations
 
 import dataclasses
-import fnmatch
 import hashlib
 import json
 import os
@@ -28,22 +27,7 @@ RECIPE = "tests/data/pipeline_tiny.yaml"  # relative to ROOT, where its paths ar
 STAGES = ["scenes", "pretrain", "data", "train", "eval_learned", "eval_expert", "table"]
 LINE = re.compile(r"^\[\s*\d+/\d+\] (\S+)\s+\S+\s+(.+?)(?:\s+[\d.]+ s)?$")
 SHIPPED = json.loads((ROOT / "perception" / "models" / "pipeline.json").read_text())
-SHIPPED_PATHS = {  # pipeline.json's run paths -> the stage outputs that stand for them
-    "runs/dagger-wb": "datagen_train",
-    "runs/dagger-wb-extra": "datagen_extra",
-    "runs/dagger-wb-extra2": "datagen_extra2",
-    "runs/dagger-wb-iter5": "datagen_iteration",
-    "runs/dagger-wb-iter5b": "datagen_iteration_extra",
-    "runs/wb-union-extra2.pt": "train_union_extra2/model.pt",
-    "runs/wb-union-iter5.pt": "train/model.pt",
-    "runs/scenes-extra": "scenes_extra",
-    "runs/scenes-extra2": "scenes_extra2",
-    "runs/scenes-extra/extra_*.yaml": "scenes_extra/extra_*.yaml",
-    "runs/scenes-extra2/extra_*.yaml": "scenes_extra2/extra_*.yaml",
-}
-OUTPUT_FLAGS = ("--out", "--json", "--encoder-out")
-# What the shipped commands left to defaults, and the last-round models they trained unread.
-ADDED_FLAGS = {"--config", "--encoder", "--model", "--no-final-model"}
+SHIPPED_RUN = "runs/p6"  # the --out of the run that made the shipped model
 
 
 def run_pipeline(out: Path, *flags: str) -> subprocess.CompletedProcess[str]:
@@ -281,16 +265,6 @@ def parsed(argv: list[str]) -> tuple[str, dict[str, list[str]], list[str]]:
     return module, flags, positional
 
 
-def collapsed(values: list[str], patterns: list[str]) -> list[str]:
-    """``values`` with each run of those a glob pattern matches replaced by the pattern."""
-    result: list[str] = []
-    for value in values:
-        word = next((p for p in patterns if "*" in p and fnmatch.fnmatch(value, p)), value)
-        if not result or word != result[-1] or "*" not in word:
-            result.append(word)
-    return result
-
-
 @pytest.mark.parametrize("seed_offset", [0, 3])
 def test_the_shipped_recipe_gives_pipeline_json_commands(
     tmp_path: Path,
@@ -305,29 +279,13 @@ def test_the_shipped_recipe_gives_pipeline_json_commands(
     ours = [shlex.split(line) for line in printed.splitlines() if line.startswith("    ")]
     assert set(states(printed).values()) == {"would run"}
     assert not out.exists()
-    names = list(states(printed))
-    assert len(ours) == len(SHIPPED["commands"]) == 15
-    for name, argv, shipped_text in zip(names, ours, SHIPPED["commands"], strict=True):
-        module, flags, _ = parsed(argv)
-        shipped_module, shipped_flags, _ = parsed(shlex.split(shipped_text))
-        assert module == shipped_module, name
-        assert set(flags) - set(shipped_flags) - set(OUTPUT_FLAGS) <= ADDED_FLAGS, name
-        for flag, values in shipped_flags.items():
-            if flag in OUTPUT_FLAGS:
-                assert all(v.startswith(str(out / name)) for v in flags[flag]), (name, flag)
-                continue
-            wanted = [f"{out}/{SHIPPED_PATHS[v]}" if v in SHIPPED_PATHS else v for v in values]
-            if flag == "--seed":
-                wanted = [str(int(wanted[0]) + seed_offset)]
-            assert collapsed(flags[flag], wanted) == wanted, (name, flag)
-        assert flags.get("--config", ["configs/sim.yaml"]) == ["configs/sim.yaml"]
-        assert flags.get("--encoder", [str(out / "pretrain/encoder.pt")]) == [
-            str(out / "pretrain/encoder.pt")
-        ]
-        assert flags.get("--model", [str(out / "train/model.pt")]) == [str(out / "train/model.pt")]
-    assert "--model" in parsed(ours[names.index("eval_learned_novel")])[1]
-    reports = ["eval_expert_train", "eval_learned_novel", "eval_learned_train", "eval_expert_novel"]
-    assert parsed(ours[-1])[2] == [str(out / name / "report.json") for name in reports]
+    assert len(ours) == len(SHIPPED["commands"]) == 20
+    for argv, shipped_text in zip(ours, SHIPPED["commands"], strict=True):
+        wanted = [word.replace(SHIPPED_RUN, str(out)) for word in shlex.split(shipped_text)]
+        if "--seed" in wanted:
+            at = wanted.index("--seed") + 1
+            wanted[at] = str(int(wanted[at]) + seed_offset)
+        assert argv[1:] == wanted[1:]  # the interpreter aside, word for word
 
 
 @pytest.mark.parametrize("supported", [True, False])
