@@ -1,8 +1,11 @@
 # A lead of the generalisation work (docs/experiments.md): the default recipe's shape, its
 # extra scenes replaced by 48 scenes of the varied style (each its own style), every data
 # flight lit by a random light half the time and flown with a camera off its nominal half
-# the time, and the model judged beside train and novel on the held-out wild set, the lab,
-# and a selection set of varied scenes no stage trains on. Run it with
+# the time, and, as the default recipe does, every encoder view and data flight made
+# through a camera drawn among the ideal render and the AI-deck's HALF frame (monochrome or
+# colour). The model is judged beside train and novel on the held-out wild set and the lab,
+# through the ideal camera and the deck's monochrome frame, and chosen on a selection set
+# of varied scenes no stage trains on. Run it with
 # `python -m tools.pipeline --out runs/NAME --config configs/pipeline-varied.yaml`.
 version: 1
 stages:
@@ -16,12 +19,14 @@ stages:
     style: varied
   - name: pretrain
     kind: pretrain
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     scenes: [train, scenes_varied]
     views: 4000
     epochs: 8
     seed: 0
   - name: datagen_train
     kind: datagen
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     scenes: [train]
     samples: 8000
     encoder: pretrain
@@ -31,6 +36,7 @@ stages:
     seed: 0
   - name: datagen_varied
     kind: datagen
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     scenes: [scenes_varied]
     samples: 1000
     encoder: pretrain
@@ -45,6 +51,7 @@ stages:
     seed: 0
   - name: datagen_iteration
     kind: datagen
+    camera: [ideal, aideck-mono-half, aideck-color-half]
     scenes: [train, scenes_varied]
     samples: 300
     rounds: 1
@@ -65,6 +72,7 @@ stages:
     model: train
     scenes: [scenes_select]
     episodes: 100
+    camera: aideck-mono-half
     seed: 0
   - name: eval_learned_train
     kind: evaluate
@@ -87,6 +95,22 @@ stages:
     scenes: [wild]
     episodes: 200
     seed: 0
+  - name: eval_learned_novel_mono_half
+    kind: evaluate
+    policy: learned
+    model: train
+    scenes: [novel]
+    episodes: 200
+    camera: aideck-mono-half
+    seed: 0
+  - name: eval_learned_wild_mono_half
+    kind: evaluate
+    policy: learned
+    model: train
+    scenes: [wild]
+    episodes: 200
+    camera: aideck-mono-half
+    seed: 0
   - name: eval_learned_lab
     kind: evaluate
     policy: learned
@@ -102,4 +126,12 @@ stages:
     seed: 0
   - name: table1
     kind: table
-    reports: [eval_learned_select, eval_learned_train, eval_learned_novel, eval_learned_wild, eval_learned_lab, eval_expert_wild]
+    reports:
+      - eval_learned_select
+      - eval_learned_train
+      - eval_learned_novel
+      - eval_learned_novel_mono_half
+      - eval_learned_wild
+      - eval_learned_wild_mono_half
+      - eval_learned_lab
+      - eval_expert_wild

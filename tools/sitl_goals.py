@@ -7,7 +7,9 @@ real protocols (cflib, NatNet, the AI-deck's CPX stream as the profile and ``sim
 serve it), taking off to the profile's height first. An episode whose start has no clear
 column to take off in (a table above, an obstacle beside it) is passed over, with why, and
 the next one drawn takes its place. After each flight the stand-in's own account says
-whether the vehicle collided. Results go to ``--out`` as each flight ends, and a second
+whether the vehicle touched an obstacle, and when: before the navigation ended (a
+collision) or after it, in the landing below where it stopped (on a table under the goal,
+say). Results go to ``--out`` as each flight ends, and a second
 run with the same arguments flies only the goals still missing.
 
 Exit code: 0 once every goal was flown (whatever the outcomes), 2 on bad input.
@@ -44,6 +46,9 @@ to the take-off height (the vehicle's arm plus a margin)."""
 COLUMN_FLOOR_M = 0.3  # below it the floor itself is near
 DRAW_FACTOR = 3  # episodes drawn per goal asked for, to replace those passed over
 FLIGHT_TIMEOUT_S = 240.0
+LANDING_GRACE_S = 0.25
+"""A contact this long after the navigation's end still counts as a collision (the
+stand-in's and flight.fly's clocks start the navigation a step apart)."""
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -143,6 +148,13 @@ def fly_goal(args: argparse.Namespace, episode: Episode, folder: Path) -> dict[s
     outcome_path = folder / "outcome.json"
     outcome = json.loads(outcome_path.read_text()) if outcome_path.exists() else {}
     position_m = np.asarray(status["position_m"])
+    contact = status["collision"]
+    navigation_s = status["navigation_started_s"]
+    in_flight = contact is not None and (
+        navigation_s is None
+        or "time_s" not in outcome
+        or contact["time_s"] <= navigation_s + outcome["time_s"] + LANDING_GRACE_S
+    )
     return {
         "index": episode.index,
         "category": episode.category,
@@ -151,7 +163,9 @@ def fly_goal(args: argparse.Namespace, episode: Episode, folder: Path) -> dict[s
         "exit_code": flight.returncode,
         "outcome": outcome.get("outcome", "no outcome written"),
         "reached": bool(outcome.get("success", False)),
-        "collided": bool(status["collided"]),
+        "collided": in_flight,
+        "contact": contact,
+        "contact_in_landing": contact is not None and not in_flight,
         "landed_from_goal_xy_m": round(
             float(np.linalg.norm(position_m[:2] - np.asarray(episode.goal_m[:2]))), 3
         ),

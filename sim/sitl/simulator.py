@@ -84,6 +84,8 @@ class SitlWorld:
         self.faults = faults
         self._navigation_s: float | None = None  # when the faults' clock started
         self.collided = False
+        self.collision: dict[str, Any] | None = None
+        """The first contact with an obstacle: sim time, position and the body's name."""
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._outbox: queue.SimpleQueue[tuple[bytes, bytes]] = queue.SimpleQueue()
@@ -164,6 +166,8 @@ class SitlWorld:
                 "supervisor_info": self.firmware.supervisor_info(now_s),
                 "battery_v": self.firmware.battery.voltage_v,
                 "collided": self.collided,
+                "collision": self.collision,
+                "navigation_started_s": self.firmware.navigation_started_s,
                 "lag_slips": self.lag_slips,
                 "radio": dict(self.radio.counters),
             }
@@ -196,6 +200,7 @@ class SitlWorld:
                 self.firmware.reboot()
                 self.firmware.battery = Battery()  # a charged one, as between flights
                 self.collided = False
+                self.collision = None
                 self.radio.clear_stats()
             self.faults.clear()
             self._navigation_s = None
@@ -256,8 +261,8 @@ class SitlWorld:
                 sag = self.faults.active("battery-low", self.physics.time_s)
                 self.firmware.battery.extra_sag_v = 0.0 if sag is None else sag.number("volts")
                 self.physics.step()
-                if not self.collided and self.physics.contact_body_ids() & self._obstacles:
-                    self.collided = True
+                if not self.collided:
+                    self._check_contact()
                 truth = self._truth() if steps % publish_every == 0 else None
                 started_s = self.firmware.navigation_started_s
                 if started_s is not None and self._navigation_s is None:
@@ -267,6 +272,19 @@ class SitlWorld:
                 self._publisher.send_multipart([TRUTH, truth.pack()])
             while not self._outbox.empty():
                 self._publisher.send_multipart(list(self._outbox.get()))
+
+    def _check_contact(self) -> None:
+        """Latch the first contact with an obstacle (the floor is none)."""
+        touched = self.physics.contact_body_ids() & self._obstacles
+        if touched:
+            body = min(touched)
+            name = p.getBodyInfo(body, physicsClientId=self.physics.client)[1].decode()
+            self.collided = True
+            self.collision = {
+                "time_s": self.physics.time_s,
+                "position_m": self.physics.state().position_m.tolist(),
+                "body": name or str(body),
+            }
 
     def _start_faults(self, navigation_s: float) -> None:
         """The navigation began: the faults given at start-up count from it, here and in

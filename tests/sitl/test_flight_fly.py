@@ -91,7 +91,8 @@ def test_flies_the_shipped_model_to_the_goal_and_lands_below_it(
         assert log.messages(topic), topic
     assert summarise(log)["outcome"] == "reached"
     status = control.request("status")
-    assert not status["collided"] and not status["motors_running"]
+    assert not status["collided"] and status["collision"] is None
+    assert not status["motors_running"] and status["navigation_started_s"] > 0.0
     assert status["position_m"][2] < 0.05 and distance(status["position_m"][:2], GOAL[:2]) < 0.35
     link = control.request("link-stats")
     assert record["setpoint_rate_hz"] is None and link["setpoints"] == 0  # uploaded plans

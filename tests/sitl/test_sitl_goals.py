@@ -43,7 +43,12 @@ def test_flies_a_seeded_goal_records_it_and_resumes(tmp_path: Path) -> None:
     (flight,) = report["flights"]
     assert flight["reached"] == (flight["outcome"] == "reached") == (flight["exit_code"] == 0)
     assert report["reached"] == int(flight["reached"])
+    assert 5.0 < flight["seconds"] < 400.0  # a sim.sitl start and one flight
     assert report["collided"] == int(flight["collided"])
+    touched = flight["contact"] is not None
+    assert flight["collided"] + flight["contact_in_landing"] == touched  # one or the other
+    if touched:
+        assert set(flight["contact"]) == {"time_s", "position_m", "body"}
     assert (Path(flight["folder"]) / "flight.mcap").stat().st_size > 0
     assert f"{report['reached']} of 1 reached" in first.stdout
 
