@@ -90,3 +90,25 @@ def test_uploaded_poly4d_trajectory(control: ControlClient, mocap: Mocap) -> Non
         commander.land(0.0, 2.0)
         time.sleep(2.5)
         assert landed_below(control, TARGET)
+
+
+def test_a_contact_with_an_obstacle_is_latched_with_when_and_where(
+    control: ControlClient, mocap: Mocap
+) -> None:
+    box_face_x_m = 2.5  # the lab's 1 m box, 2.5 <= x <= 3.1, -1.7 <= y <= -1.1
+    with flying_on_mocap(mocap) as cf:
+        commander = cf.high_level_commander
+        commander.takeoff(1.0, 2.0)
+        time.sleep(2.5)
+        before = control.request("status")
+        assert not before["collided"] and before["collision"] is None
+        commander.go_to(2.8, -1.4, 0.6, 0.0, 4.0)  # straight into the box's side
+        time.sleep(4.5)
+        commander.stop()
+    status = control.request("status")
+    contact = status["collision"]
+    assert status["collided"] and contact is not None
+    assert before["time_s"] < contact["time_s"] < status["time_s"]
+    x_m, y_m, z_m = contact["position_m"]
+    assert box_face_x_m - 0.15 < x_m < box_face_x_m and -1.75 < y_m < -1.05 and 0.3 < z_m < 1.05
+    assert contact["body"]
