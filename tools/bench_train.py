@@ -198,6 +198,7 @@ class _Baseline:
     def __init__(self, tree: Path, data: Path, views: list[tuple[bool, int]]) -> None:
         self._tree, self._data, self._views = tree, data, views
         self._arrays = data.parent / "arrays.npz"
+        self._source = (ROOT / "tools" / "bench_train_baseline.py").read_text()
 
     def encode_s(self, files: list[Path], threads: int) -> float:
         """Seconds for every view of ``files`` (encoded, or read from the cache)."""
@@ -219,9 +220,8 @@ class _Baseline:
         return float(figures["setup_s"]), float(figures["epoch_s"])
 
     def _run(self, *args: str) -> dict[str, float]:
-        source = (ROOT / "tools" / "bench_train_baseline.py").read_text()
         done = subprocess.run(
-            [sys.executable, "-c", source, *args],
+            [sys.executable, "-c", self._source, *args],
             cwd=self._tree,
             capture_output=True,
             text=True,

@@ -9,8 +9,8 @@ column to take off in (a table above, an obstacle beside it) is passed over, wit
 the next one drawn takes its place. After each flight the stand-in's own account says
 whether the vehicle touched an obstacle, and when: before the navigation ended (a
 collision) or after it, in the landing below where it stopped (on a table under the goal,
-say). Results go to ``--out`` as each flight ends, and a second
-run with the same arguments flies only the goals still missing.
+say). Results go to ``--out`` as each flight ends, and a second run with the same
+arguments flies only the goals still missing.
 
 Exit code: 0 once every goal was flown (whatever the outcomes), 2 on bad input.
 """
@@ -44,6 +44,7 @@ TAKEOFF_CLEARANCE_M = 0.25
 """The least clearance to obstacles along the take-off column, from ``COLUMN_FLOOR_M`` up
 to the take-off height (the vehicle's arm plus a margin)."""
 COLUMN_FLOOR_M = 0.3  # below it the floor itself is near
+COLUMN_POINTS = 12  # clearance samples up the take-off column
 DRAW_FACTOR = 3  # episodes drawn per goal asked for, to replace those passed over
 FLIGHT_TIMEOUT_S = 240.0
 LANDING_GRACE_S = 0.25
@@ -76,9 +77,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def takeoff_blocked(episode: Episode, clearance_m: np.ndarray) -> str | None:
-    """Why the episode's start cannot be a take-off spot, or None: ``clearance_m`` is the
-    obstacle clearance along its column, from ``COLUMN_FLOOR_M`` up."""
+def takeoff_blocked(clearance_m: np.ndarray) -> str | None:
+    """Why a start cannot be a take-off spot, or None: ``clearance_m`` is the obstacle
+    clearance along its column, from ``COLUMN_FLOOR_M`` up."""
     least_m = float(clearance_m.min())
     if least_m < TAKEOFF_CLEARANCE_M:
         return f"take-off column clears obstacles by {least_m:.2f} m"
@@ -92,13 +93,15 @@ def goals(
     passed over (with why)."""
     profile = load_sim_profile(DEFAULT_PROFILE)
     maps, _ = profile_maps(profile, load_scene(scene_name))
-    heights_m = np.linspace(COLUMN_FLOOR_M, takeoff_height_m, 12)
+    heights_m = np.linspace(COLUMN_FLOOR_M, takeoff_height_m, COLUMN_POINTS)
     chosen: list[Episode] = []
     passed_over: list[dict[str, Any]] = []
     for episode in draw_episodes(profile, [scene_name], DRAW_FACTOR * count, seed):
         x_m, y_m, _ = episode.start_m
-        column = np.column_stack([np.full(12, x_m), np.full(12, y_m), heights_m])
-        why = takeoff_blocked(episode, maps.obstacle_distance.sample(column))
+        column = np.column_stack(
+            [np.full(COLUMN_POINTS, x_m), np.full(COLUMN_POINTS, y_m), heights_m]
+        )
+        why = takeoff_blocked(maps.obstacle_distance.sample(column))
         if why is not None:
             passed_over.append({"index": episode.index, "why": why})
         elif len(chosen) < count:
@@ -184,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    model = args.model or SHIPPED_MODEL
+    model = profile.model_path(args.model) or SHIPPED_MODEL  # what flight.fly flies
     settings = {
         "scene": args.scene,
         "seed": args.seed,
@@ -216,8 +219,8 @@ def main(argv: list[str] | None = None) -> int:
             continue
         flight_folder = folder / f"goal-{episode.index:03d}"
         flight_folder.mkdir(parents=True, exist_ok=True)
-        flights.append(fly_goal(args, episode, flight_folder))
-        flights.sort(key=lambda row: row["index"])
+        row = fly_goal(args, episode, flight_folder)
+        flights = sorted([*flights, row], key=lambda flight: flight["index"])
         report = {
             "settings": settings,
             "goals": len(episodes),
@@ -228,7 +231,6 @@ def main(argv: list[str] | None = None) -> int:
             "flights": flights,
         }
         write_json(args.out, report)
-        row = next(f for f in flights if f["index"] == episode.index)
         print(
             f"[{number}/{len(episodes)}] episode {episode.index} ({episode.category}): "
             f"{row['outcome']}{', collided' if row['collided'] else ''} in {row['seconds']} s; "

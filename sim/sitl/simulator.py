@@ -83,7 +83,6 @@ class SitlWorld:
         self.firmware = SimFirmware(self.physics, rng, require_arming, flow_deck)
         self.faults = faults
         self._navigation_s: float | None = None  # when the faults' clock started
-        self.collided = False
         self.collision: dict[str, Any] | None = None
         """The first contact with an obstacle: sim time, position and the body's name."""
         self._lock = threading.Lock()
@@ -149,6 +148,11 @@ class SitlWorld:
         self._frames.close()
         self.physics.close()
 
+    @property
+    def collided(self) -> bool:
+        """Whether the vehicle has touched an obstacle since the last reset."""
+        return self.collision is not None
+
     def status(self) -> dict[str, Any]:
         """The vehicle and the link, for the control socket."""
         with self._lock:
@@ -199,7 +203,6 @@ class SitlWorld:
                 self._place_at_start()
                 self.firmware.reboot()
                 self.firmware.battery = Battery()  # a charged one, as between flights
-                self.collided = False
                 self.collision = None
                 self.radio.clear_stats()
             self.faults.clear()
@@ -279,7 +282,6 @@ class SitlWorld:
         if touched:
             body = min(touched)
             name = p.getBodyInfo(body, physicsClientId=self.physics.client)[1].decode()
-            self.collided = True
             self.collision = {
                 "time_s": self.physics.time_s,
                 "position_m": self.physics.state().position_m.tolist(),
